@@ -1,0 +1,62 @@
+"""Argument types and output handling shared by the sub-commands."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+from drake_aob.errors import InvalidParameterError
+
+
+def finite_float(text: str) -> float:
+    """argparse type: a finite float (rejects 'nan' and 'inf')."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
+    return value
+
+
+def add_output_arguments(parser: argparse.ArgumentParser, *, plot: bool = True) -> None:
+    parser.add_argument("--json", action="store_true", help="print one JSON document on stdout")
+    if plot:
+        parser.add_argument("--plot", metavar="OUT.png", type=Path, help="write a figure (PNG/SVG/PDF)")
+    parser.add_argument(
+        "--overwrite", action="store_true", help="replace output files that exist already"
+    )
+
+
+def writable_path(path: Path, overwrite: bool, option: str = "--plot") -> Path:
+    """Check ``path`` may be written: never replace an existing file unless asked to."""
+    if path.exists() and not overwrite:
+        raise InvalidParameterError(
+            option, str(path), "a path that does not exist yet (or pass --overwrite to replace it)"
+        )
+    if path.exists() and path.is_dir():
+        raise InvalidParameterError(option, str(path), "a file path, not a directory")
+    if not path.parent.exists():
+        raise InvalidParameterError(option, str(path), "in an existing directory")
+    return path
+
+
+def print_json(document: Any) -> None:
+    """Print ``document`` as JSON (NaN is not JSON: callers map it to None first)."""
+    json.dump(document, sys.stdout, indent=2, allow_nan=False)
+    sys.stdout.write("\n")

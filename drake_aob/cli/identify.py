@@ -1,0 +1,150 @@
+"""Fit the tissue models of the paper's Table 1 to relaxation tests (CSV: t [s], x [m], f [N]).
+
+Prints a table like the paper's Table 2: each model's parameters and the mean absolute error of its
+simulated force (mean +- std over files when several are given). --cross-validate adds the
+leave-one-out error of Fig. 4 (parameters averaged over the other files).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from drake_aob.cli.common import add_output_arguments, writable_path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("files", nargs="+", type=Path, metavar="FILE.csv")
+    parser.add_argument(
+        "--model", default="all", metavar="NAME|all",
+        help="elastic, kelvin_voigt, kelvin_boltzmann, maxwell, hunt_crossley, fractional or all",
+    )
+    parser.add_argument("--cross-validate", action="store_true",
+                        help="leave-one-out prediction error (needs >= 2 files)")
+    add_output_arguments(parser)
+
+
+def run(arguments: argparse.Namespace) -> int:
+    import numpy as np
+
+    from drake_aob.cli.common import print_json
+    from drake_aob.errors import InvalidParameterError
+    from drake_aob.tissue.identification import (
+        IdentificationError,
+        cross_validate,
+        identify_all,
+    )
+    from drake_aob.tissue.models import MODELS, model_class
+    from drake_aob.tissue.relaxation_data import read_relaxation_csv
+
+    names = list(MODELS) if arguments.model == "all" else [model_class(arguments.model).name]
+    if arguments.cross_validate and len(arguments.files) < 2:
+        raise InvalidParameterError("--cross-validate", f"{len(arguments.files)} file",
+                                    "used with >= 2 files")
+    plot_path = writable_path(arguments.plot, arguments.overwrite) if arguments.plot else None
+    tests = [read_relaxation_csv(path) for path in arguments.files]
+    per_file = [identify_all(test, names) for test in tests]
+
+    report: dict[str, Any] = {
+        "files": [str(path) for path in arguments.files],
+        "sample_period_s": [test.sample_period for test in tests],
+        "models": {},
+    }
+    predicted: list[dict[str, Any]] = [{} for _ in tests]
+    for name in names:
+        results = [fits[name] for fits in per_file]
+        failures = [(test.source, r) for test, r in zip(tests, results, strict=True)
+                    if isinstance(r, IdentificationError)]
+        if failures:
+            source, error = failures[0]
+            report["models"][name] = {"error": f"{source}: {error}"}
+            continue
+        parameters = [r.model.parameters() for r in results]
+        errors = np.array([r.mean_abs_error for r in results])
+        entry: dict[str, Any] = {
+            "parameters": {key: float(np.mean([p[key] for p in parameters])) for key in parameters[0]},
+            "parameters_std": {key: float(np.std([p[key] for p in parameters]))
+                               for key in parameters[0]},
+            "units": MODELS[name].units,
+            "mean_abs_error_N": float(errors.mean()),
+            "mean_abs_error_std_N": float(errors.std()),
+            "per_file": [
+                {"file": test.source, "parameters": p, "mean_abs_error_N": r.mean_abs_error}
+                for test, p, r in zip(tests, parameters, results, strict=True)
+            ],
+        }
+        if arguments.cross_validate:
+            validation = cross_validate(tests, name)
+            entry["cross_validation"] = {
+                "mean_abs_error_N": float(validation.mean_abs_errors.mean()),
+                "mean_abs_error_std_N": float(validation.mean_abs_errors.std()),
+                "per_file": [
+                    {"held_out": test.source, "parameters": model.parameters(),
+                     "mean_abs_error_N": float(error)}
+                    for test, model, error in zip(tests, validation.averaged_models,
+                                                  validation.mean_abs_errors, strict=True)
+                ],
+            }
+            for index, force in enumerate(validation.predicted_forces):
+                predicted[index][name] = force
+        report["models"][name] = entry
+
+    if arguments.json:
+        print_json(report)
+    else:
+        print(format_table(report, several=len(tests) > 1))
+    if plot_path is not None:
+        from drake_aob.plots.tissue import plot_force_estimates
+
+        fitted = [{name: fits[name].estimated_force for name in names
+                   if not isinstance(fits[name], IdentificationError)} for fits in per_file]
+        plot_force_estimates(tests, fitted, plot_path,
+                             predicted=predicted if arguments.cross_validate else None)
+        if not arguments.json:
+            print(f"wrote {plot_path}")
+    return 0
+
+
+def _format_number(value: float) -> str:
+    return f"{value:.4g}"
+
+
+def format_table(report: dict[str, Any], *, several: bool) -> str:
+    """The Table 2-like text table of an identification report."""
+    from drake_aob.tissue.models import MODELS
+
+    has_validation = any("cross_validation" in entry for entry in report["models"].values())
+    header = f"{'Model':<17} {'Parameters':<56} {'Mean error (N)':>16}"
+    if has_validation:
+        header += f" {'Cross-valid. (N)':>17}"
+    lines = [header, "-" * len(header)]
+    for name, entry in report["models"].items():
+        title = MODELS[name].title
+        if "error" in entry:
+            lines.append(f"{title:<17} not identifiable: {entry['error']}")
+            continue
+        fixed = set(MODELS[name].fixed_fields)
+        parts = []
+        for key, value in entry["parameters"].items():
+            unit = entry["units"][key]
+            if key in fixed:
+                parts.append(f"{key}={value:g}")
+            elif several:
+                parts.append(f"{key}={_format_number(value)}±{_format_number(entry['parameters_std'][key])}"
+                             f" {unit}")
+            else:
+                parts.append(f"{key}={_format_number(value)} {unit}")
+        error = f"{entry['mean_abs_error_N']:.4f}"
+        if several:
+            error += f" ± {entry['mean_abs_error_std_N']:.4f}"
+        line = f"{title:<17} {', '.join(parts):<56} {error:>16}"
+        if has_validation:
+            validation = entry["cross_validation"]
+            line += (f" {validation['mean_abs_error_N']:.4f} ± "
+                     f"{validation['mean_abs_error_std_N']:.4f}")
+        lines.append(line)
+    files = report["files"]
+    lines.append(f"({len(files)} file{'s' if len(files) > 1 else ''}; errors are the mean absolute "
+                 "difference between measured and simulated force)")
+    return "\n".join(lines)

@@ -1,0 +1,56 @@
+"""The ``drake-aob`` command line: one sub-command per task, each in its own module.
+
+Every sub-command reports bad input as one line on stderr and exit code 2, without a traceback.
+Sub-command modules are imported only when used, so ``drake-aob identify`` does not pay for
+importing pydrake.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from drake_aob.errors import DrakeAobError
+
+#: Sub-command name -> (module under drake_aob.cli, one-line help).
+COMMANDS = {
+    "identify": ("identify", "fit the six tissue models to relaxation-test CSV files"),
+}
+
+
+class OneLineArgumentParser(argparse.ArgumentParser):
+    """ArgumentParser whose usage errors are one line on stderr with exit code 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = OneLineArgumentParser(
+        prog="drake-aob",
+        description="Viscoelastic Active Observer force control for robot-soft-tissue contact.",
+    )
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
+                                     parser_class=OneLineArgumentParser)
+    for name, (module_name, help_text) in COMMANDS.items():
+        module = importlib.import_module(f"drake_aob.cli.{module_name}")
+        sub = commands.add_parser(name, help=help_text, description=module.__doc__)
+        module.add_arguments(sub)
+        sub.set_defaults(run=module.run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    arguments = parser.parse_args(argv)
+    try:
+        return int(arguments.run(arguments) or 0)
+    except DrakeAobError as error:
+        print(f"drake-aob {arguments.command}: error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,98 @@
+"""Errors a user can act on.
+
+Every error this library raises for bad input is a ``ValueError`` subclass whose message is one
+line naming the field (or file and line), the offending value and what is allowed. The command line
+prints that line and exits with code 2.
+"""
+
+from __future__ import annotations
+
+import math
+
+
+class DrakeAobError(ValueError):
+    """Base class of the library's input errors (a ``ValueError``)."""
+
+
+class InvalidParameterError(DrakeAobError):
+    """A parameter is out of its physical or numerical range.
+
+    Parameters
+    ----------
+    field : str
+        Name of the parameter, as the user wrote it (``"beta"``, ``"--rise-time"``).
+    value : object
+        The offending value.
+    allowed : str
+        The allowed range, in words (``"> 0 N/m"``).
+    """
+
+    def __init__(self, field: str, value: object, allowed: str) -> None:
+        self.field = field
+        self.value = value
+        self.allowed = allowed
+        super().__init__(f"{field}={value!r} is not allowed: {field} must be {allowed}")
+
+
+class InvalidDataError(DrakeAobError):
+    """A data file (relaxation test, motion recording) cannot be used.
+
+    Parameters
+    ----------
+    source : str
+        The file name (or ``"<data>"`` for in-memory data).
+    problem : str
+        What is wrong, including the line number where there is one.
+    """
+
+    def __init__(self, source: str, problem: str) -> None:
+        self.source = source
+        self.problem = problem
+        super().__init__(f"{source}: {problem}")
+
+
+class DesignError(DrakeAobError):
+    """A controller design is infeasible or unstable (e.g. an unreachable rise time)."""
+
+
+def require_finite(field: str, value: float) -> float:
+    """Return ``value`` as a float, or raise if it is NaN or infinite."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(field, value, "a finite number") from None
+    if not math.isfinite(number):
+        raise InvalidParameterError(field, value, "a finite number")
+    return number
+
+
+def require_positive(field: str, value: float, unit: str = "") -> float:
+    """Return ``value`` if it is finite and > 0, else raise :class:`InvalidParameterError`."""
+    number = require_finite(field, value)
+    if number <= 0.0:
+        raise InvalidParameterError(field, value, f"> 0{' ' + unit if unit else ''}")
+    return number
+
+
+def require_non_negative(field: str, value: float, unit: str = "") -> float:
+    """Return ``value`` if it is finite and >= 0, else raise :class:`InvalidParameterError`."""
+    number = require_finite(field, value)
+    if number < 0.0:
+        raise InvalidParameterError(field, value, f">= 0{' ' + unit if unit else ''}")
+    return number
+
+
+def require_in_range(
+    field: str, value: float, low: float, high: float, *, low_open: bool = True,
+    high_open: bool = True, unit: str = "",
+) -> float:
+    """Return ``value`` if it lies in the interval, else raise :class:`InvalidParameterError`."""
+    number = require_finite(field, value)
+    below = number <= low if low_open else number < low
+    above = number >= high if high_open else number > high
+    if below or above:
+        left = "(" if low_open else "["
+        right = ")" if high_open else "]"
+        suffix = f" {unit}" if unit else ""
+        raise InvalidParameterError(field, value, f"in {left}{low:g}, {high:g}{right}{suffix}")
+    return number

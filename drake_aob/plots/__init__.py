@@ -1,0 +1,29 @@
+"""Figures of the paper's counterparts, drawn with matplotlib's Agg backend (no screen needed)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+
+def new_figure(rows: int = 1, columns: int = 1, *, width: float = 7.0, height: float = 3.2,
+               sharex: bool = False) -> tuple[Any, Any]:
+    """A figure and its axes array (always 2-D), from a non-interactive backend."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(rows, columns, figsize=(width * columns, height * rows),
+                                squeeze=False, sharex=sharex)
+    return figure, axes
+
+
+def save_figure(figure: Any, path: Path) -> Path:
+    """Save ``figure`` to ``path`` (format from the suffix) and close it."""
+    import matplotlib.pyplot as plt
+
+    figure.tight_layout()
+    figure.savefig(path, dpi=120, metadata={"Software": "drake-aob"} if path.suffix == ".png" else None)
+    plt.close(figure)
+    return path
