@@ -1,0 +1,105 @@
+"""`drake-aob identify`: its output contract and its handling of bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from drake_aob.cli.main import main
+
+DATA = Path(__file__).resolve().parents[1] / "examples" / "data"
+HEART = sorted(DATA.glob("heart_like_trial*.csv"))
+
+
+def run_cli(capsys, *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def test_json_has_every_model_with_si_parameters(capsys):
+    code, out, _ = run_cli(capsys, "identify", str(HEART[0]), "--json")
+    assert code == 0
+    report = json.loads(out)
+    assert set(report["models"]) == {"elastic", "kelvin_voigt", "kelvin_boltzmann", "maxwell",
+                                     "hunt_crossley", "fractional"}
+    kb = report["models"]["kelvin_boltzmann"]
+    assert set(kb["parameters"]) == {"alpha", "beta", "gamma"}
+    # Ground truth of the heart-like specimen: alpha 27 N s/m, beta ~190 N/m, gamma 0.0345 s.
+    assert kb["parameters"]["alpha"] == pytest.approx(27.0, rel=0.03)
+    assert kb["parameters"]["gamma"] == pytest.approx(0.0345, rel=0.03)
+    assert 150.0 < kb["parameters"]["beta"] < 230.0
+    assert kb["mean_abs_error_N"] < 0.006
+
+
+def test_several_files_give_mean_and_std_and_cross_validation(capsys):
+    code, out, _ = run_cli(capsys, "identify", *map(str, HEART), "--model", "kelvin_boltzmann",
+                           "--cross-validate", "--json")
+    assert code == 0
+    entry = json.loads(out)["models"]["kelvin_boltzmann"]
+    assert len(entry["per_file"]) == len(HEART)
+    assert entry["parameters_std"]["beta"] > 0.0
+    validation = entry["cross_validation"]
+    assert len(validation["per_file"]) == len(HEART)
+    assert validation["mean_abs_error_N"] > entry["mean_abs_error_N"]
+
+
+def test_table_lists_every_model_with_its_error(capsys):
+    code, out, _ = run_cli(capsys, "identify", *map(str, HEART[:2]))
+    assert code == 0
+    for title in ("Elastic", "Kelvin-Voigt", "Kelvin-Boltzmann", "Maxwell", "Hunt-Crossley",
+                  "Fractional"):
+        assert title in out
+    assert "±" in out
+
+
+def test_plot_is_written_and_never_overwritten_unasked(capsys, tmp_path):
+    plot = tmp_path / "fit.png"
+    code, _, _ = run_cli(capsys, "identify", str(HEART[0]), "--plot", str(plot))
+    assert code == 0 and plot.read_bytes().startswith(b"\x89PNG")
+    before = plot.stat().st_mtime_ns
+    code, _, err = run_cli(capsys, "identify", str(HEART[0]), "--plot", str(plot))
+    assert code == 2 and "--overwrite" in err and plot.stat().st_mtime_ns == before
+    code, _, _ = run_cli(capsys, "identify", str(HEART[0]), "--plot", str(plot), "--overwrite")
+    assert code == 0
+
+
+@pytest.mark.parametrize(
+    ("content", "expected"),
+    [
+        ("t,x\n0,0\n", "lacks column"),
+        ("t,x,f\n" + "".join(f"{i * 1e-3},0.01,nan\n" for i in range(30)), "line 2"),
+    ],
+)
+def test_bad_file_is_one_line_on_stderr_with_exit_code_2(capsys, tmp_path, content, expected):
+    path = tmp_path / "bad.csv"
+    path.write_text(content)
+    code, out, err = run_cli(capsys, "identify", str(path))
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and str(path) in err and expected in err
+
+
+def test_usage_errors_are_one_line_too(capsys):
+    with pytest.raises(SystemExit) as raised:
+        main(["identify", str(HEART[0]), "--model"])
+    assert raised.value.code == 2
+    assert capsys.readouterr().err.count("\n") == 1
+    code, _, err = run_cli(capsys, "identify", str(HEART[0]), "--model", "ogden")
+    assert code == 2 and "model" in err
+    code, _, err = run_cli(capsys, "identify", str(HEART[0]), "--cross-validate")
+    assert code == 2 and ">= 2 files" in err
+
+
+def test_the_installed_console_script_prints_no_traceback(tmp_path):
+    missing = tmp_path / "missing.csv"
+    completed = subprocess.run(
+        [sys.executable, "-m", "drake_aob.cli.main", "identify", str(missing)],
+        capture_output=True, text=True, check=False,
+    )
+    assert completed.returncode == 2
+    assert "Traceback" not in completed.stderr
+    assert completed.stderr.strip().endswith("cannot be read (No such file or directory)")

@@ -1,0 +1,121 @@
+"""Least-squares identification (drake_aob.tissue.identification)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from drake_aob.errors import InvalidParameterError
+from drake_aob.tissue.identification import (
+    IdentificationError,
+    average_model,
+    cross_validate,
+    identify,
+    identify_all,
+)
+from drake_aob.tissue.models import (
+    Elastic,
+    Fractional,
+    HuntCrossley,
+    KelvinBoltzmann,
+    KelvinVoigt,
+    Maxwell,
+)
+from drake_aob.tissue.relaxation_data import RelaxationTest
+from drake_aob.tissue.specimens import SPECIMENS, RelaxationProtocol, generate_relaxation_tests
+
+CLEAN = RelaxationProtocol(force_noise_std=0.0, stiffness_spread=0.0)
+
+
+def clean_test(model) -> RelaxationTest:
+    x = CLEAN.deformation()
+    return RelaxationTest(CLEAN.time(), x, model.simulate(x, CLEAN.sample_period))
+
+
+@pytest.mark.parametrize(
+    "truth",
+    [Elastic(200.0), KelvinVoigt(200.0, 30.0), KelvinBoltzmann(27.0, 190.0, 0.0345),
+     Maxwell(500.0, 20.0), HuntCrossley(1000.0, 300.0), Fractional(150.0)],
+    ids=lambda model: model.name,
+)
+def test_noise_free_data_identify_back_to_the_parameters(truth):
+    result = identify(clean_test(truth), type(truth))
+    for name, value in truth.parameters().items():
+        assert result.model.parameters()[name] == pytest.approx(value, rel=1e-6), name
+    assert result.mean_abs_error < 1e-9
+
+
+@settings(max_examples=25, deadline=None)
+@given(alpha=st.floats(0.5, 60.0), beta=st.floats(20.0, 2000.0), gamma=st.floats(0.005, 0.3))
+def test_noise_free_kelvin_boltzmann_identifies_for_any_physical_parameters(alpha, beta, gamma):
+    truth = KelvinBoltzmann(alpha=alpha, beta=beta, gamma=gamma)
+    fitted = identify(clean_test(truth), "kelvin_boltzmann").model
+    for name, value in truth.parameters().items():
+        assert fitted.parameters()[name] == pytest.approx(value, rel=1e-6), name
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_kelvin_boltzmann_from_noisy_data_within_three_percent(seed):
+    truth = SPECIMENS["heart-like"].model
+    protocol = RelaxationProtocol(force_noise_std=0.005, stiffness_spread=0.0)
+    (test,), _ = generate_relaxation_tests(truth, protocol, 1, seed)
+    fitted = identify(test, "kelvin_boltzmann").model
+    for name, value in truth.parameters().items():
+        assert fitted.parameters()[name] == pytest.approx(value, rel=0.03), name
+
+
+def test_instrumental_variables_remove_the_noise_bias_of_plain_least_squares():
+    truth = SPECIMENS["heart-like"].model
+    protocol = RelaxationProtocol(force_noise_std=0.02, stiffness_spread=0.0)
+    biased, refined = [], []
+    for seed in range(6):
+        (test,), _ = generate_relaxation_tests(truth, protocol, 1, seed)
+        biased.append(identify(test, "kelvin_boltzmann", instrument_iterations=0).model.gamma)
+        refined.append(identify(test, "kelvin_boltzmann").model.gamma)
+    assert abs(np.mean(refined) / truth.gamma - 1) < abs(np.mean(biased) / truth.gamma - 1)
+    assert abs(np.mean(refined) / truth.gamma - 1) < 0.03
+
+
+def test_identify_all_ranks_the_ground_truth_model_best_on_a_virtual_specimen():
+    specimen = SPECIMENS["heart-like"]
+    tests, _ = generate_relaxation_tests(specimen.model, specimen.protocol, 2, seed=3)
+    results = identify_all(tests[0])
+    errors = {name: r.mean_abs_error for name, r in results.items()}
+    assert min(errors, key=errors.get) == "kelvin_boltzmann"
+    assert errors["kelvin_boltzmann"] < 1.2 * specimen.protocol.force_noise_std  # noise level
+    # The paper's qualitative findings that a KB ground truth makes expected:
+    assert errors["maxwell"] == max(errors.values())  # relaxes to zero under a held step
+    assert errors["hunt_crossley"] < errors["elastic"]  # follows the transient
+    assert errors["kelvin_voigt"] < errors["elastic"]
+
+
+def test_cross_validation_error_comes_from_the_stiffness_spread():
+    specimen = SPECIMENS["beef-like"]
+    homogeneous = RelaxationProtocol(step_depth=0.008, stiffness_spread=0.0)
+    tests, _ = generate_relaxation_tests(specimen.model, homogeneous, 4, seed=5)
+    uniform = cross_validate(tests, "kelvin_boltzmann").mean_abs_errors.mean()
+    tests, _ = generate_relaxation_tests(specimen.model, specimen.protocol, 4, seed=5)
+    spread = cross_validate(tests, "kelvin_boltzmann").mean_abs_errors.mean()
+    assert uniform < 0.006  # noise level: the averaged model predicts well
+    assert spread > 2 * uniform  # static error from a stiffness mismatch, as the paper found
+
+
+def test_average_model_averages_the_parameters():
+    mean = average_model([KelvinBoltzmann(10.0, 100.0, 0.01), KelvinBoltzmann(20.0, 300.0, 0.03)])
+    assert mean == KelvinBoltzmann(15.0, 200.0, 0.02)
+    with pytest.raises(InvalidParameterError):
+        average_model([KelvinBoltzmann(10.0, 100.0, 0.01), Elastic(100.0)])
+    with pytest.raises(InvalidParameterError):
+        cross_validate([clean_test(Elastic(1.0))], "elastic")
+
+
+def test_a_non_physical_fit_is_reported_not_returned():
+    # Force that grows while the deformation is held: the Maxwell pole lands outside (0, 1).
+    time = CLEAN.time()
+    x = CLEAN.deformation()
+    force = 0.1 * np.exp(time / 2.0) * (x > 0)
+    results = identify_all(RelaxationTest(time, x, force), ["maxwell"])
+    assert isinstance(results["maxwell"], IdentificationError)
+    assert "maxwell" in str(results["maxwell"])
