@@ -32,9 +32,11 @@ def main() -> None:
         start = time.perf_counter()
         identify(test, "fractional")
         fractional.append(time.perf_counter() - start)
-    print(f"identify all six models, {test.num_samples} samples (10 s at 1 kHz): "
-          f"median {1e3 * statistics.median(timings):.2f} ms, best {1e3 * min(timings):.2f} ms "
-          f"over {arguments.repeats} runs")
+    print(
+        f"identify all six models, {test.num_samples} samples (10 s at 1 kHz): "
+        f"median {1e3 * statistics.median(timings):.2f} ms, best {1e3 * min(timings):.2f} ms "
+        f"over {arguments.repeats} runs"
+    )
     print(f"  of which fractional: median {1e3 * statistics.median(fractional):.2f} ms")
 
 

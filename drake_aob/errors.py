@@ -83,8 +83,14 @@ def require_non_negative(field: str, value: float, unit: str = "") -> float:
 
 
 def require_in_range(
-    field: str, value: float, low: float, high: float, *, low_open: bool = True,
-    high_open: bool = True, unit: str = "",
+    field: str,
+    value: float,
+    low: float,
+    high: float,
+    *,
+    low_open: bool = True,
+    high_open: bool = True,
+    unit: str = "",
 ) -> float:
     """Return ``value`` if it lies in the interval, else raise :class:`InvalidParameterError`."""
     number = require_finite(field, value)

@@ -31,15 +31,19 @@ def main() -> None:
         parser.error(f"{arguments.plot} exists; pass --overwrite to replace it")
     all_tests, all_fits = [], []
     for name, specimen in SPECIMENS.items():
-        tests = [read_relaxation_csv(p) for p in sorted(DATA.glob(f"{name.replace('-', '_')}_*.csv"))]
+        tests = [
+            read_relaxation_csv(p) for p in sorted(DATA.glob(f"{name.replace('-', '_')}_*.csv"))
+        ]
         fits = [identify_all(test) for test in tests]
         print(f"\n{name}: {specimen.description}; ground truth {specimen.model.parameters()}")
         print(f"{'model':<17} {'fit error (N)':>16} {'cross-valid. (N)':>17}")
         for model in MODELS:
             errors = np.array([fit[model].mean_abs_error for fit in fits])
             validation = cross_validate(tests, model).mean_abs_errors
-            print(f"{MODELS[model].title:<17} {errors.mean():7.4f} ± {errors.std():.4f} "
-                  f"{validation.mean():8.4f} ± {validation.std():.4f}")
+            print(
+                f"{MODELS[model].title:<17} {errors.mean():7.4f} ± {errors.std():.4f} "
+                f"{validation.mean():8.4f} ± {validation.std():.4f}"
+            )
         all_tests.append(tests[0])
         all_fits.append({model: fits[0][model].estimated_force for model in MODELS})
     if arguments.plot:

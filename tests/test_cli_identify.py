@@ -25,8 +25,14 @@ def test_json_has_every_model_with_si_parameters(capsys):
     code, out, _ = run_cli(capsys, "identify", str(HEART[0]), "--json")
     assert code == 0
     report = json.loads(out)
-    assert set(report["models"]) == {"elastic", "kelvin_voigt", "kelvin_boltzmann", "maxwell",
-                                     "hunt_crossley", "fractional"}
+    assert set(report["models"]) == {
+        "elastic",
+        "kelvin_voigt",
+        "kelvin_boltzmann",
+        "maxwell",
+        "hunt_crossley",
+        "fractional",
+    }
     kb = report["models"]["kelvin_boltzmann"]
     assert set(kb["parameters"]) == {"alpha", "beta", "gamma"}
     # Ground truth of the heart-like specimen: alpha 27 N s/m, beta ~190 N/m, gamma 0.0345 s.
@@ -37,8 +43,15 @@ def test_json_has_every_model_with_si_parameters(capsys):
 
 
 def test_several_files_give_mean_and_std_and_cross_validation(capsys):
-    code, out, _ = run_cli(capsys, "identify", *map(str, HEART), "--model", "kelvin_boltzmann",
-                           "--cross-validate", "--json")
+    code, out, _ = run_cli(
+        capsys,
+        "identify",
+        *map(str, HEART),
+        "--model",
+        "kelvin_boltzmann",
+        "--cross-validate",
+        "--json",
+    )
     assert code == 0
     entry = json.loads(out)["models"]["kelvin_boltzmann"]
     assert len(entry["per_file"]) == len(HEART)
@@ -51,8 +64,14 @@ def test_several_files_give_mean_and_std_and_cross_validation(capsys):
 def test_table_lists_every_model_with_its_error(capsys):
     code, out, _ = run_cli(capsys, "identify", *map(str, HEART[:2]))
     assert code == 0
-    for title in ("Elastic", "Kelvin-Voigt", "Kelvin-Boltzmann", "Maxwell", "Hunt-Crossley",
-                  "Fractional"):
+    for title in (
+        "Elastic",
+        "Kelvin-Voigt",
+        "Kelvin-Boltzmann",
+        "Maxwell",
+        "Hunt-Crossley",
+        "Fractional",
+    ):
         assert title in out
     assert "±" in out
 
@@ -98,7 +117,9 @@ def test_the_installed_console_script_prints_no_traceback(tmp_path):
     missing = tmp_path / "missing.csv"
     completed = subprocess.run(
         [sys.executable, "-m", "drake_aob.cli.main", "identify", str(missing)],
-        capture_output=True, text=True, check=False,
+        capture_output=True,
+        text=True,
+        check=False,
     )
     assert completed.returncode == 2
     assert "Traceback" not in completed.stderr

@@ -36,8 +36,14 @@ def clean_test(model) -> RelaxationTest:
 
 @pytest.mark.parametrize(
     "truth",
-    [Elastic(200.0), KelvinVoigt(200.0, 30.0), KelvinBoltzmann(27.0, 190.0, 0.0345),
-     Maxwell(500.0, 20.0), HuntCrossley(1000.0, 300.0), Fractional(150.0)],
+    [
+        Elastic(200.0),
+        KelvinVoigt(200.0, 30.0),
+        KelvinBoltzmann(27.0, 190.0, 0.0345),
+        Maxwell(500.0, 20.0),
+        HuntCrossley(1000.0, 300.0),
+        Fractional(150.0),
+    ],
     ids=lambda model: model.name,
 )
 def test_noise_free_data_identify_back_to_the_parameters(truth):

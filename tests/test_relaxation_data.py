@@ -53,16 +53,36 @@ def test_write_then_read_round_trips_and_refuses_to_overwrite(tmp_path):
     ("header", "edit", "message"),
     [
         ("t,x", None, r"line 1: header lacks column\(s\) f"),
-        ("t,x,f", lambda b: b[7].__setitem__(1, "nan"), r"line 9: column 'x' value 'nan' is not finite"),
-        ("t,x,f", lambda b: b[3].__setitem__(2, "abc"), r"line 5: column 'f' value 'abc' is not a number"),
-        ("t,x,f", lambda b: b[10].__setitem__(0, b[9][0]), r"line 12: time 0.009 s does not increase"),
+        (
+            "t,x,f",
+            lambda b: b[7].__setitem__(1, "nan"),
+            r"line 9: column 'x' value 'nan' is not finite",
+        ),
+        (
+            "t,x,f",
+            lambda b: b[3].__setitem__(2, "abc"),
+            r"line 5: column 'f' value 'abc' is not a number",
+        ),
+        (
+            "t,x,f",
+            lambda b: b[10].__setitem__(0, b[9][0]),
+            r"line 12: time 0.009 s does not increase",
+        ),
         ("t,x,f", lambda b: b[20].__setitem__(0, "0.0203"), r"line 22: sample interval .* uniform"),
         ("t,x,f", lambda b: b.__setitem__(slice(10, None), []), r"has 10 samples; .* at least 20"),
         ("t,x,f", lambda b: [row.__setitem__(1, "0.003") for row in b], r"no excitation"),
         ("t,x,f", lambda b: b[4].pop(), r"line 6: has 2 fields, the header has 3"),
     ],
-    ids=["missing-column", "nan", "not-a-number", "non-increasing", "non-uniform", "too-few",
-         "no-excitation", "short-row"],
+    ids=[
+        "missing-column",
+        "nan",
+        "not-a-number",
+        "non-increasing",
+        "non-uniform",
+        "too-few",
+        "no-excitation",
+        "short-row",
+    ],
 )
 def test_bad_files_are_rejected_naming_file_line_and_problem(tmp_path, header, edit, message):
     body = rows()

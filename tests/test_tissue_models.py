@@ -27,8 +27,9 @@ positive = st.floats(min_value=1e-2, max_value=1e3)
 
 
 def ramp_and_hold(depth: float = 0.01, duration: float = 1.0) -> np.ndarray:
-    protocol = RelaxationProtocol(step_depth=depth, duration=duration, force_noise_std=0.0,
-                                  stiffness_spread=0.0)
+    protocol = RelaxationProtocol(
+        step_depth=depth, duration=duration, force_noise_std=0.0, stiffness_spread=0.0
+    )
     return protocol.deformation()
 
 
@@ -43,8 +44,14 @@ def trajectories(draw) -> np.ndarray:
 
 
 def test_registry_has_the_six_models_in_the_papers_order():
-    assert list(MODELS) == ["elastic", "kelvin_voigt", "kelvin_boltzmann", "maxwell",
-                            "hunt_crossley", "fractional"]
+    assert list(MODELS) == [
+        "elastic",
+        "kelvin_voigt",
+        "kelvin_boltzmann",
+        "maxwell",
+        "hunt_crossley",
+        "fractional",
+    ]
     assert model_class("maxwell") is Maxwell
     with pytest.raises(InvalidParameterError, match="model"):
         model_class("ogden")
@@ -86,15 +93,21 @@ def test_force_is_linear_in_the_parameters_of_the_linear_in_parameter_models(x, 
 
 
 @settings(max_examples=40, deadline=None)
-@given(x1=trajectories(), scale=st.floats(min_value=-3.0, max_value=3.0),
-       alpha=positive, beta=positive, gamma=st.floats(min_value=1e-3, max_value=1.0))
+@given(
+    x1=trajectories(),
+    scale=st.floats(min_value=-3.0, max_value=3.0),
+    alpha=positive,
+    beta=positive,
+    gamma=st.floats(min_value=1e-3, max_value=1.0),
+)
 def test_kelvin_boltzmann_is_linear_in_the_deformation(x1, scale, alpha, beta, gamma):
     model = KelvinBoltzmann(alpha=alpha, beta=beta, gamma=gamma)
     x2 = np.sin(np.linspace(0.0, 3.0, x1.size)) * 1e-3
     np.testing.assert_allclose(
         model.simulate(x1 + scale * x2, T),
         model.simulate(x1, T) + scale * model.simulate(x2, T),
-        rtol=1e-9, atol=1e-9 * max(1.0, alpha, beta),
+        rtol=1e-9,
+        atol=1e-9 * max(1.0, alpha, beta),
     )
 
 
@@ -138,8 +151,15 @@ def test_sampled_simulation_is_the_exact_solution_of_the_continuous_law(model):
         deformation = x[index] + rate * (t - index * T)
         return model.state_derivative(deformation, rate, state)
 
-    solution = solve_ivp(rhs, (0.0, time[-1]), model.rest_state(x[0]), t_eval=time,
-                         rtol=1e-10, atol=1e-12, max_step=T / 4)
+    solution = solve_ivp(
+        rhs,
+        (0.0, time[-1]),
+        model.rest_state(x[0]),
+        t_eval=time,
+        rtol=1e-10,
+        atol=1e-12,
+        max_step=T / 4,
+    )
     np.testing.assert_allclose(model.simulate(x, T), solution.y[0], atol=1e-7)
 
 
@@ -147,9 +167,11 @@ def test_continuous_forces_of_the_stateless_models():
     assert Elastic(200.0).force(0.01, 0.5, []) == pytest.approx(2.0)
     assert KelvinVoigt(200.0, 10.0).force(0.01, 0.5, []) == pytest.approx(7.0)
     assert HuntCrossley(800.0, 50.0).force(0.01, 0.5, []) == pytest.approx(
-        0.01**1.26 * (800.0 + 25.0))
+        0.01**1.26 * (800.0 + 25.0)
+    )
     assert KelvinBoltzmann(27.0, 190.0, 0.0345).state_derivative(0.01, 0.0, [1.0]) == [
-        pytest.approx((1.9 - 1.0) / 0.0345)]
+        pytest.approx((1.9 - 1.0) / 0.0345)
+    ]
 
 
 def test_grunwald_letnikov_step_tends_to_the_exact_fractional_derivative():
@@ -172,9 +194,12 @@ def test_fractional_memory_truncation_drops_the_old_history():
 def test_parameters_round_trip_through_their_json_names(name):
     cls = MODELS[name]
     examples = {
-        "elastic": Elastic(200.0), "kelvin_voigt": KelvinVoigt(200.0, 5.0),
-        "kelvin_boltzmann": KelvinBoltzmann(27.0, 190.0, 0.0345), "maxwell": Maxwell(400.0, 4.0),
-        "hunt_crossley": HuntCrossley(800.0, 50.0), "fractional": Fractional(150.0),
+        "elastic": Elastic(200.0),
+        "kelvin_voigt": KelvinVoigt(200.0, 5.0),
+        "kelvin_boltzmann": KelvinBoltzmann(27.0, 190.0, 0.0345),
+        "maxwell": Maxwell(400.0, 4.0),
+        "hunt_crossley": HuntCrossley(800.0, 50.0),
+        "fractional": Fractional(150.0),
     }
     model = examples[name]
     assert cls.from_parameters(model.parameters()) == model

@@ -37,7 +37,9 @@ def positive_int(text: str) -> int:
 def add_output_arguments(parser: argparse.ArgumentParser, *, plot: bool = True) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     if plot:
-        parser.add_argument("--plot", metavar="OUT.png", type=Path, help="write a figure (PNG/SVG/PDF)")
+        parser.add_argument(
+            "--plot", metavar="OUT.png", type=Path, help="write a figure (PNG/SVG/PDF)"
+        )
     parser.add_argument(
         "--overwrite", action="store_true", help="replace output files that exist already"
     )

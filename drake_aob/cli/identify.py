@@ -17,11 +17,16 @@ from drake_aob.cli.common import add_output_arguments, writable_path
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("files", nargs="+", type=Path, metavar="FILE.csv")
     parser.add_argument(
-        "--model", default="all", metavar="NAME|all",
+        "--model",
+        default="all",
+        metavar="NAME|all",
         help="elastic, kelvin_voigt, kelvin_boltzmann, maxwell, hunt_crossley, fractional or all",
     )
-    parser.add_argument("--cross-validate", action="store_true",
-                        help="leave-one-out prediction error (needs >= 2 files)")
+    parser.add_argument(
+        "--cross-validate",
+        action="store_true",
+        help="leave-one-out prediction error (needs >= 2 files)",
+    )
     add_output_arguments(parser)
 
 
@@ -40,8 +45,9 @@ def run(arguments: argparse.Namespace) -> int:
 
     names = list(MODELS) if arguments.model == "all" else [model_class(arguments.model).name]
     if arguments.cross_validate and len(arguments.files) < 2:
-        raise InvalidParameterError("--cross-validate", f"{len(arguments.files)} file",
-                                    "used with >= 2 files")
+        raise InvalidParameterError(
+            "--cross-validate", f"{len(arguments.files)} file", "used with >= 2 files"
+        )
     plot_path = writable_path(arguments.plot, arguments.overwrite) if arguments.plot else None
     tests = [read_relaxation_csv(path) for path in arguments.files]
     per_file = [identify_all(test, names) for test in tests]
@@ -54,8 +60,11 @@ def run(arguments: argparse.Namespace) -> int:
     predicted: list[dict[str, Any]] = [{} for _ in tests]
     for name in names:
         results = [fits[name] for fits in per_file]
-        failures = [(test.source, r) for test, r in zip(tests, results, strict=True)
-                    if isinstance(r, IdentificationError)]
+        failures = [
+            (test.source, r)
+            for test, r in zip(tests, results, strict=True)
+            if isinstance(r, IdentificationError)
+        ]
         if failures:
             source, error = failures[0]
             report["models"][name] = {"error": f"{source}: {error}"}
@@ -63,9 +72,12 @@ def run(arguments: argparse.Namespace) -> int:
         parameters = [r.model.parameters() for r in results]
         errors = np.array([r.mean_abs_error for r in results])
         entry: dict[str, Any] = {
-            "parameters": {key: float(np.mean([p[key] for p in parameters])) for key in parameters[0]},
-            "parameters_std": {key: float(np.std([p[key] for p in parameters]))
-                               for key in parameters[0]},
+            "parameters": {
+                key: float(np.mean([p[key] for p in parameters])) for key in parameters[0]
+            },
+            "parameters_std": {
+                key: float(np.std([p[key] for p in parameters])) for key in parameters[0]
+            },
             "units": MODELS[name].units,
             "mean_abs_error_N": float(errors.mean()),
             "mean_abs_error_std_N": float(errors.std()),
@@ -80,10 +92,14 @@ def run(arguments: argparse.Namespace) -> int:
                 "mean_abs_error_N": float(validation.mean_abs_errors.mean()),
                 "mean_abs_error_std_N": float(validation.mean_abs_errors.std()),
                 "per_file": [
-                    {"held_out": test.source, "parameters": model.parameters(),
-                     "mean_abs_error_N": float(error)}
-                    for test, model, error in zip(tests, validation.averaged_models,
-                                                  validation.mean_abs_errors, strict=True)
+                    {
+                        "held_out": test.source,
+                        "parameters": model.parameters(),
+                        "mean_abs_error_N": float(error),
+                    }
+                    for test, model, error in zip(
+                        tests, validation.averaged_models, validation.mean_abs_errors, strict=True
+                    )
                 ],
             }
             for index, force in enumerate(validation.predicted_forces):
@@ -97,10 +113,17 @@ def run(arguments: argparse.Namespace) -> int:
     if plot_path is not None:
         from drake_aob.plots.tissue import plot_force_estimates
 
-        fitted = [{name: fits[name].estimated_force for name in names
-                   if not isinstance(fits[name], IdentificationError)} for fits in per_file]
-        plot_force_estimates(tests, fitted, plot_path,
-                             predicted=predicted if arguments.cross_validate else None)
+        fitted = [
+            {
+                name: fits[name].estimated_force
+                for name in names
+                if not isinstance(fits[name], IdentificationError)
+            }
+            for fits in per_file
+        ]
+        plot_force_estimates(
+            tests, fitted, plot_path, predicted=predicted if arguments.cross_validate else None
+        )
         if not arguments.json:
             print(f"wrote {plot_path}")
     return 0
@@ -131,8 +154,10 @@ def format_table(report: dict[str, Any], *, several: bool) -> str:
             if key in fixed:
                 parts.append(f"{key}={value:g}")
             elif several:
-                parts.append(f"{key}={_format_number(value)}±{_format_number(entry['parameters_std'][key])}"
-                             f" {unit}")
+                parts.append(
+                    f"{key}={_format_number(value)}±{_format_number(entry['parameters_std'][key])}"
+                    f" {unit}"
+                )
             else:
                 parts.append(f"{key}={_format_number(value)} {unit}")
         error = f"{entry['mean_abs_error_N']:.4f}"
@@ -141,10 +166,13 @@ def format_table(report: dict[str, Any], *, several: bool) -> str:
         line = f"{title:<17} {', '.join(parts):<56} {error:>16}"
         if has_validation:
             validation = entry["cross_validation"]
-            line += (f" {validation['mean_abs_error_N']:.4f} ± "
-                     f"{validation['mean_abs_error_std_N']:.4f}")
+            line += (
+                f" {validation['mean_abs_error_N']:.4f} ± {validation['mean_abs_error_std_N']:.4f}"
+            )
         lines.append(line)
     files = report["files"]
-    lines.append(f"({len(files)} file{'s' if len(files) > 1 else ''}; errors are the mean absolute "
-                 "difference between measured and simulated force)")
+    lines.append(
+        f"({len(files)} file{'s' if len(files) > 1 else ''}; errors are the mean absolute "
+        "difference between measured and simulated force)"
+    )
     return "\n".join(lines)

@@ -32,8 +32,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="drake-aob",
         description="Viscoelastic Active Observer force control for robot-soft-tissue contact.",
     )
-    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
-                                     parser_class=OneLineArgumentParser)
+    commands = parser.add_subparsers(
+        dest="command", required=True, metavar="COMMAND", parser_class=OneLineArgumentParser
+    )
     for name, (module_name, help_text) in COMMANDS.items():
         module = importlib.import_module(f"drake_aob.cli.{module_name}")
         sub = commands.add_parser(name, help=help_text, description=module.__doc__)

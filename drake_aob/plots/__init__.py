@@ -6,16 +6,23 @@ from pathlib import Path
 from typing import Any
 
 
-def new_figure(rows: int = 1, columns: int = 1, *, width: float = 7.0, height: float = 3.2,
-               sharex: bool = False) -> tuple[Any, Any]:
+def new_figure(
+    rows: int = 1,
+    columns: int = 1,
+    *,
+    width: float = 7.0,
+    height: float = 3.2,
+    sharex: bool = False,
+) -> tuple[Any, Any]:
     """A figure and its axes array (always 2-D), from a non-interactive backend."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    figure, axes = plt.subplots(rows, columns, figsize=(width * columns, height * rows),
-                                squeeze=False, sharex=sharex)
+    figure, axes = plt.subplots(
+        rows, columns, figsize=(width * columns, height * rows), squeeze=False, sharex=sharex
+    )
     return figure, axes
 
 
@@ -24,6 +31,8 @@ def save_figure(figure: Any, path: Path) -> Path:
     import matplotlib.pyplot as plt
 
     figure.tight_layout()
-    figure.savefig(path, dpi=120, metadata={"Software": "drake-aob"} if path.suffix == ".png" else None)
+    figure.savefig(
+        path, dpi=120, metadata={"Software": "drake-aob"} if path.suffix == ".png" else None
+    )
     plt.close(figure)
     return path

@@ -39,8 +39,7 @@ def plot_force_estimates(
             test = tests[index]
             axis.plot(test.time, test.force, color="k", lw=1.2, label="measured")
             for name, force in forces.items():
-                axis.plot(test.time, force, color=colours[name], lw=1.0,
-                          label=MODELS[name].title)
+                axis.plot(test.time, force, color=colours[name], lw=1.0, label=MODELS[name].title)
             axis.set_title(f"{Path(test.source).name}: {label}", fontsize=9)
             axis.set_xlim(test.time[0], min(test.time[-1], test.time[0] + time_window))
             axis.set_xlabel("time (s)")

@@ -67,8 +67,9 @@ def _column_scale(regressors: NDArray[np.float64]) -> NDArray[np.float64]:
     return scale
 
 
-def _least_squares(regressors: NDArray[np.float64], target: NDArray[np.float64]
-                   ) -> NDArray[np.float64]:
+def _least_squares(
+    regressors: NDArray[np.float64], target: NDArray[np.float64]
+) -> NDArray[np.float64]:
     """Ordinary least squares by SVD on equilibrated columns (no normal equations)."""
     scale = _column_scale(regressors)
     return np.linalg.lstsq(regressors / scale, target, rcond=None)[0] / scale
@@ -151,7 +152,7 @@ def _model_from(cls: type[TissueModel], coefficients, period: float, hyper: dict
 def identify_all(
     test: RelaxationTest, models: Iterable[str] | None = None, **fixed: float
 ) -> dict[str, Identification | IdentificationError]:
-    """Fit every model; a model whose fit is non-physical maps to its :class:`IdentificationError`."""
+    """Fit every model; a non-physical fit maps to its :class:`IdentificationError`."""
     results: dict[str, Identification | IdentificationError] = {}
     for name in models or MODELS:
         cls = model_class(name)

@@ -49,7 +49,9 @@ FloatArray = NDArray[np.float64]
 def _as_trajectory(x: ArrayLike, name: str = "deformation") -> FloatArray:
     array = np.asarray(x, dtype=float)
     if array.ndim != 1 or array.size < 2:
-        raise InvalidParameterError(name, f"array of shape {array.shape}", "a 1-D array of >= 2 samples")
+        raise InvalidParameterError(
+            name, f"array of shape {array.shape}", "a 1-D array of >= 2 samples"
+        )
     if not np.all(np.isfinite(array)):
         raise InvalidParameterError(name, "array with NaN or inf", "finite samples")
     return array
@@ -236,7 +238,9 @@ def _first_order_hold_coefficients(
 def _pole_to_time_constant(field_name: str, a: float, sample_period: float) -> float:
     if not 0.0 < a < 1.0:
         raise InvalidParameterError(
-            field_name, float(a), "in (0, 1) (a discrete pole exp(-T/tau) of a positive time constant)"
+            field_name,
+            float(a),
+            "in (0, 1) (a discrete pole exp(-T/tau) of a positive time constant)",
         )
     return -sample_period / math.log(a)
 
@@ -513,7 +517,12 @@ class Fractional(TissueModel):
 
     @classmethod
     def regression(
-        cls, deformation, force, sample_period, r: float = 0.125, memory_length: float = 10.0,
+        cls,
+        deformation,
+        force,
+        sample_period,
+        r: float = 0.125,
+        memory_length: float = 10.0,
         **fixed,
     ):
         samples = max(1, round(memory_length / sample_period))

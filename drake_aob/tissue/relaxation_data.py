@@ -130,8 +130,9 @@ def validate_samples(
         raise InvalidDataError(source, "no excitation: force 'f' is constant")
 
 
-def read_relaxation_csv(path: str | Path, *, period_tolerance: float = PERIOD_TOLERANCE
-                        ) -> RelaxationTest:
+def read_relaxation_csv(
+    path: str | Path, *, period_tolerance: float = PERIOD_TOLERANCE
+) -> RelaxationTest:
     """Read and validate a relaxation-test CSV (see the module docstring for the format).
 
     Parameters
@@ -200,7 +201,9 @@ def read_relaxation_csv(path: str | Path, *, period_tolerance: float = PERIOD_TO
     return RelaxationTest(data[:, 0], data[:, 1], data[:, 2], source=source)
 
 
-def write_relaxation_csv(test: RelaxationTest, path: str | Path, *, overwrite: bool = False) -> Path:
+def write_relaxation_csv(
+    test: RelaxationTest, path: str | Path, *, overwrite: bool = False
+) -> Path:
     """Write ``test`` in the CSV format; refuse to replace an existing file unless ``overwrite``."""
     target = Path(path)
     if target.exists() and not overwrite:
