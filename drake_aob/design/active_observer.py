@@ -1,0 +1,481 @@
+"""The viscoelastic Active Observer (paper Section 4.2, Eqs. 16-22, in the reading of NOTES.md).
+
+The AOB is a Kalman filter on the plant state augmented with a disturbance model whose output
+enters at the plant input, like the control:
+
+    [x_k; d_k] = Phi_a [x_{k-1}; d_{k-1}] + Gamma_a u_{k-1} + noise,   y_k = C_a [x_k; d_k] + eta_k
+
+    Phi_a = [[Phi, Gamma H_d], [0, Phi_d]],   Gamma_a = [Gamma; 0],   C_a = [C 0],
+    Q = blockdiag(Qx I, Q_d),   R scalar.
+
+The paper's AOB has the one-state random-walk disturbance ``p_k = p_{k-1} + w_k`` (the active
+state, Eq. 18): ``Phi_d = [1]``, ``H_d = [1]``, ``Q_d = [Qp]``. The control law feeds the
+estimated disturbance back so that it cancels (Eq. 19 with NOTES.md):
+
+    u_k = N r_k - [L H_d] x_hat_a_k.
+
+One sample of the observer (:func:`aob_update`), in the "current" (filter) form of the paper's
+recursion:
+
+    predicted = Phi_a x_hat_a_{k-1} + Gamma_a u_{k-1}
+    x_hat_a_k = predicted + K_k (y_k - C_a predicted)
+    u_k       = N r_k - [L H_d] x_hat_a_k
+
+Predicting with the previous control is Eq. 21 written for any input: with ``u`` from the law it
+is exactly Eq. 21's ``[[Phi - Pi, 0], [0, 1]] x_hat + Gamma r``, ``Pi = Gamma L``, and it stays
+right across an on-line re-design, where the law changes but the applied input does not. The gain
+is ``K_k = P1 C_a' (C_a P1 C_a' + R)^-1``, ``P1 = Phi_a P Phi_a' + Q``, ``P = P1 - K_k C_a P1``:
+time-varying from ``P_0`` or at its steady state (the DARE).
+
+:func:`aob_update` is the one place this arithmetic is written; :class:`AobController`'s fast
+:meth:`~AobController.step` runs its exact linear representation, built by evaluating
+:func:`aob_update` on unit inputs, and the loop-transfer analysis builds on the same matrices.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.linalg import block_diag, solve_discrete_are
+
+from drake_aob.design.plant import ContactPlant
+from drake_aob.design.pole_placement import (
+    StepMetrics,
+    ackermann,
+    reference_gain,
+    triple_pole_for_rise_time,
+    triple_pole_metrics,
+)
+from drake_aob.errors import DesignError, InvalidParameterError, require_positive
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class DisturbanceModel:
+    """Stochastic model of the input-equivalent disturbance estimated by the AOB.
+
+    Parameters
+    ----------
+    transition : ndarray, (nd, nd)
+        ``Phi_d``.
+    output : ndarray, (nd,)
+        ``H_d``: the disturbance at the plant input is ``H_d d``.
+    covariance : ndarray, (nd, nd)
+        Process-noise covariance ``Q_d`` of ``d`` (m^2/s^4 per sample for the random walk).
+    """
+
+    transition: FloatArray
+    output: FloatArray
+    covariance: FloatArray
+
+    @classmethod
+    def random_walk(cls, active_state_covariance: float) -> DisturbanceModel:
+        """The paper's active state: ``p_k = p_{k-1} + w_k``, ``var(w) = Qp`` (Eq. 18)."""
+        require_positive("Qp", active_state_covariance)
+        return cls(np.eye(1), np.ones(1), np.array([[active_state_covariance]]))
+
+    @property
+    def size(self) -> int:
+        return self.transition.shape[0]
+
+
+@dataclass(frozen=True)
+class Covariances:
+    """AOB tuning: ``Qx`` (plant states), ``Qp`` (active state) and ``R`` (force sensor, N^2).
+
+    Defaults are Table 3's (Qx = 1e-7, Qp = 1e-4, R = 1e-3).
+    """
+
+    Qx: float = 1e-7
+    Qp: float = 1e-4
+    R: float = 1e-3
+
+    def __post_init__(self) -> None:
+        require_positive("Qx", self.Qx)
+        require_positive("Qp", self.Qp)
+        require_positive("R", self.R, "N^2")
+
+
+@dataclass(frozen=True)
+class ActiveObserverDesign:
+    """A complete AOB force-control design: plant, poles, feedback, observer gain.
+
+    Build with :func:`design_active_observer`. Matrices are for the augmented state
+    ``[x (3); d (nd)]``.
+
+    Attributes
+    ----------
+    plant : ContactPlant
+        The nominal plant the design is for.
+    poles : ndarray
+        Closed-loop state-feedback poles (z-plane).
+    feedback_gain : ndarray, (3,)
+        ``L``.
+    reference_gain : float
+        ``N``, unit DC gain from desired to measured force.
+    disturbance : DisturbanceModel
+        The disturbance (active-state) model.
+    covariances : Covariances
+        ``Qx``, ``R`` (``Qp`` is inside ``disturbance``).
+    Phi_a, Gamma_a, C_a, Q : ndarray
+        Augmented model (see the module docstring).
+    kalman_gain : ndarray, (3 + nd,)
+        Steady-state ``K``.
+    prior_covariance : ndarray
+        Steady-state ``P1`` (the a-priori covariance of the DARE).
+    """
+
+    plant: ContactPlant
+    poles: FloatArray
+    feedback_gain: FloatArray
+    reference_gain: float
+    disturbance: DisturbanceModel
+    covariances: Covariances
+    Phi_a: FloatArray
+    Gamma_a: FloatArray
+    C_a: FloatArray
+    Q: FloatArray
+    kalman_gain: FloatArray
+    prior_covariance: FloatArray
+    metrics: StepMetrics | None = field(default=None, compare=False)
+
+    @property
+    def num_states(self) -> int:
+        """Size of the augmented state."""
+        return self.Phi_a.shape[0]
+
+    @property
+    def augmented_feedback(self) -> FloatArray:
+        """``[L H_d]``: the law is ``u = N r - augmented_feedback @ x_hat_a``."""
+        return np.concatenate([self.feedback_gain, self.disturbance.output])
+
+    @property
+    def R(self) -> float:
+        return self.covariances.R
+
+    def retuned(
+        self, plant: ContactPlant | None = None, disturbance: DisturbanceModel | None = None
+    ) -> ActiveObserverDesign:
+        """The design for another plant or disturbance model, with the same closed-loop poles."""
+        return design_active_observer(
+            plant or self.plant,
+            poles=self.poles,
+            covariances=self.covariances,
+            disturbance=disturbance or self.disturbance,
+        )
+
+
+def augmented_model(
+    plant: ContactPlant, disturbance: DisturbanceModel, state_covariance: float
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """``(Phi_a, Gamma_a, C_a, Q)`` of the AOB (Eq. 19 with NOTES.md's corrections)."""
+    discrete = plant.discrete
+    n, nd = discrete.num_states, disturbance.size
+    Phi_a = np.zeros((n + nd, n + nd))
+    Phi_a[:n, :n] = discrete.Phi
+    Phi_a[:n, n:] = np.outer(discrete.Gamma, disturbance.output)
+    Phi_a[n:, n:] = disturbance.transition
+    Gamma_a = np.concatenate([discrete.Gamma, np.zeros(nd)])
+    C_a = np.concatenate([discrete.C, np.zeros(nd)])
+    Q = block_diag(state_covariance * np.eye(n), disturbance.covariance)
+    return Phi_a, Gamma_a, C_a, Q
+
+
+def steady_state_kalman_gain(
+    Phi_a: FloatArray, C_a: FloatArray, Q: FloatArray, R: float
+) -> tuple[FloatArray, FloatArray]:
+    """Steady state of the paper's recursion: ``(K, P1)`` from the discrete Riccati equation.
+
+    ``P1`` solves ``P1 = Phi P1 Phi' - Phi P1 C' (C P1 C' + R)^-1 C P1 Phi' + Q`` and
+    ``K = P1 C' (C P1 C' + R)^-1`` (the filter, or "current", gain).
+    """
+    try:
+        prior = solve_discrete_are(Phi_a.T, C_a.reshape(-1, 1), Q, np.array([[R]]))
+    except (np.linalg.LinAlgError, ValueError) as error:
+        raise DesignError(
+            f"the observer Riccati equation has no stabilising solution ({error})"
+        ) from None
+    gain = prior @ C_a / (C_a @ prior @ C_a + R)
+    return gain, prior
+
+
+def kalman_gain_sequence(
+    Phi_a: FloatArray,
+    C_a: FloatArray,
+    Q: FloatArray,
+    R: float,
+    initial_covariance: FloatArray,
+    steps: int,
+) -> FloatArray:
+    """The paper's time-varying gains ``K_1 .. K_steps`` from ``P_0`` (rows of the result)."""
+    covariance = np.array(initial_covariance, dtype=float)
+    gains = np.empty((steps, Phi_a.shape[0]))
+    for k in range(steps):
+        prior = Phi_a @ covariance @ Phi_a.T + Q
+        gain = prior @ C_a / (C_a @ prior @ C_a + R)
+        covariance = prior - np.outer(gain, C_a @ prior)
+        gains[k] = gain
+    return gains
+
+
+def poles_from_specification(
+    plant: ContactPlant,
+    *,
+    rise_time: float | None = None,
+    pole_s: float | None = None,
+    pole_z: float | None = None,
+) -> FloatArray:
+    """Triple real discrete pole from exactly one of: rise time (s), s-plane rate, z-plane pole.
+
+    ``pole_s = P`` (> 0, 1/s) asks for a triple pole at ``s = -P``, mapped as ``z = exp(-P T)``;
+    ``pole_z = Z`` for a triple pole at ``z = Z`` (``0 <= Z < 1``); ``rise_time = S`` for the
+    triple pole whose 10-90 % rise time is S.
+    """
+    given = [
+        name
+        for name, value in (("rise_time", rise_time), ("pole_s", pole_s), ("pole_z", pole_z))
+        if value is not None
+    ]
+    if len(given) != 1:
+        raise InvalidParameterError(
+            "pole specification", given or "none", "exactly one of rise_time, pole_s, pole_z"
+        )
+    n = plant.discrete.num_states
+    if rise_time is not None:
+        pole = triple_pole_for_rise_time(plant, rise_time)
+    elif pole_s is not None:
+        pole = math.exp(-require_positive("pole_s", pole_s, "1/s") * plant.sample_period)
+    else:
+        pole = float(pole_z)  # type: ignore[arg-type]
+        if not math.isfinite(pole) or not -1.0 < pole < 1.0:
+            raise InvalidParameterError("pole_z", pole_z, "inside the unit circle, -1 < z < 1")
+    return np.full(n, pole)
+
+
+def design_active_observer(
+    plant: ContactPlant,
+    poles: FloatArray,
+    covariances: Covariances = Covariances(),
+    disturbance: DisturbanceModel | None = None,
+) -> ActiveObserverDesign:
+    """Pole placement plus Active Observer for ``plant``.
+
+    Parameters
+    ----------
+    plant : ContactPlant
+        Nominal plant (KB tissue, kv, T).
+    poles : array_like
+        Desired discrete closed-loop poles of ``Phi - Gamma L``.
+    covariances : Covariances
+        Qx, Qp, R.
+    disturbance : DisturbanceModel, optional
+        Disturbance model; the paper's random walk with ``covariances.Qp`` by default.
+
+    Raises
+    ------
+    InvalidParameterError
+        For poles outside the unit circle.
+    DesignError
+        If the observer has no stabilising steady-state gain.
+    """
+    poles = np.asarray(poles, dtype=float)
+    discrete = plant.discrete
+    feedback = ackermann(discrete, poles)
+    gain_n = reference_gain(discrete, feedback)
+    disturbance = disturbance or DisturbanceModel.random_walk(covariances.Qp)
+    Phi_a, Gamma_a, C_a, Q = augmented_model(plant, disturbance, covariances.Qx)
+    kalman, prior = steady_state_kalman_gain(Phi_a, C_a, Q, covariances.R)
+    metrics = None
+    if np.allclose(poles, poles[0]) and 0.0 < poles[0] < 1.0:
+        metrics = triple_pole_metrics(plant, float(poles[0]))
+    return ActiveObserverDesign(
+        plant=plant,
+        poles=poles,
+        feedback_gain=feedback,
+        reference_gain=gain_n,
+        disturbance=disturbance,
+        covariances=covariances,
+        Phi_a=Phi_a,
+        Gamma_a=Gamma_a,
+        C_a=C_a,
+        Q=Q,
+        kalman_gain=kalman,
+        prior_covariance=prior,
+        metrics=metrics,
+    )
+
+
+def aob_update(
+    design: ActiveObserverDesign,
+    estimate: Any,
+    previous_control: Any,
+    measured_force: Any,
+    reference: Any,
+    kalman_gain: Any = None,
+) -> tuple[Any, Any]:
+    """One AOB sample: ``(x_hat_a_k, u_k)`` from ``x_hat_a_{k-1}``, ``u_{k-1}``, ``y_k``, ``r_k``.
+
+    Generic in the scalar type (float, or AutoDiffXd in an object array): only matrix products
+    with the design's float matrices. ``kalman_gain`` defaults to the steady-state gain.
+    """
+    gain = design.kalman_gain if kalman_gain is None else kalman_gain
+    predicted = design.Phi_a @ estimate + design.Gamma_a * previous_control
+    corrected = predicted + gain * (measured_force - design.C_a @ predicted)
+    control = design.reference_gain * reference - design.augmented_feedback @ corrected
+    return corrected, control
+
+
+def linear_step_matrices(
+    design: ActiveObserverDesign,
+    update: Callable[..., tuple[Any, Any]] = aob_update,
+    kalman_gain: FloatArray | None = None,
+) -> tuple[FloatArray, FloatArray]:
+    """The AOB sample as matrices, obtained by evaluating ``update`` on unit inputs.
+
+    Returns ``(M, N)`` with ``[x_hat_a_k; u_k] = M @ [x_hat_a_{k-1}; u_{k-1}] + N @ [y_k; r_k]``.
+    :func:`aob_update` is linear, so this is exact; it is how the fast controller step and the
+    loop-transfer analysis run the same arithmetic.
+    """
+    n = design.num_states
+    columns = []
+    inputs = np.eye(n + 3)
+    for column in inputs:
+        estimate, control = update(
+            design, column[:n], column[n], column[n + 1], column[n + 2], kalman_gain
+        )
+        columns.append(np.concatenate([estimate, [control]]))
+    stacked = np.array(columns).T
+    return stacked[:, : n + 1], stacked[:, n + 1 :]
+
+
+class AobController:
+    """Run-time AOB: holds ``[x_hat_a; u]`` and advances it one sample per :meth:`step`.
+
+    Examples
+    --------
+    >>> from drake_aob.design.plant import ContactPlant
+    >>> plant = ContactPlant.from_parameters(alpha=34.3, beta=200.0, gamma=0.024)
+    >>> design = design_active_observer(plant, poles_from_specification(plant, pole_s=10.0))
+    >>> controller = AobController(design)
+    >>> u = controller.step(measured_force=0.0, reference=2.0)
+
+    Parameters
+    ----------
+    design : ActiveObserverDesign
+        The design to run.
+    time_varying_gain : bool
+        Run the paper's time-varying Kalman recursion from ``initial_covariance`` instead of the
+        steady-state gain.
+    initial_covariance : ndarray, optional
+        ``P_0`` for the time-varying gain (default: the steady-state a-posteriori covariance).
+
+    Notes
+    -----
+    With the steady-state gain, :meth:`step` is one matrix-vector product into preallocated
+    buffers (no allocation). The time-varying recursion adds the covariance update.
+    """
+
+    def __init__(
+        self,
+        design: ActiveObserverDesign,
+        *,
+        time_varying_gain: bool = False,
+        initial_covariance: FloatArray | None = None,
+    ) -> None:
+        self.time_varying_gain = time_varying_gain
+        n = design.num_states
+        self._state = np.zeros(n + 1)  # [x_hat_a; u]
+        self._inputs = np.zeros(n + 3)  # [x_hat_a; u; y; r]
+        self._next = np.zeros(n + 1)
+        self._load(design)
+        if initial_covariance is None:
+            prior = design.prior_covariance
+            initial_covariance = prior - np.outer(design.kalman_gain, design.C_a @ prior)
+        self.covariance = np.array(initial_covariance, dtype=float)
+
+    def _load(self, design: ActiveObserverDesign) -> None:
+        self.design = design
+        M, N = linear_step_matrices(design)
+        self._step_matrix = np.hstack([M, N])
+
+    @property
+    def estimate(self) -> FloatArray:
+        """``x_hat_a``: plant-state estimate followed by the disturbance (active-state) estimate."""
+        return self._state[:-1]
+
+    @property
+    def control(self) -> float:
+        """The last control ``u`` (m/s^2)."""
+        return float(self._state[-1])
+
+    def reset(self, estimate: FloatArray | None = None, control: float = 0.0) -> None:
+        self._state[:-1] = 0.0 if estimate is None else estimate
+        self._state[-1] = control
+
+    def step(self, measured_force: float, reference: float) -> float:
+        """Advance one sample with ``y_k`` (N) and ``r_k`` (N); return ``u_k`` (m/s^2)."""
+        inputs = self._inputs
+        n = inputs.size - 3
+        inputs[: n + 1] = self._state
+        inputs[n + 1] = measured_force
+        inputs[n + 2] = reference
+        if self.time_varying_gain:
+            self._advance_covariance()
+            estimate, control = aob_update(
+                self.design, inputs[:n], inputs[n], measured_force, reference, self._gain
+            )
+            self._state[:n] = estimate
+            self._state[n] = control
+        else:
+            np.dot(self._step_matrix, inputs, out=self._next)
+            self._state, self._next = self._next, self._state
+        return float(self._state[-1])
+
+    def _advance_covariance(self) -> None:
+        design = self.design
+        prior = design.Phi_a @ self.covariance @ design.Phi_a.T + design.Q
+        self._gain = prior @ design.C_a / (design.C_a @ prior @ design.C_a + design.R)
+        self.covariance = prior - np.outer(self._gain, design.C_a @ prior)
+
+    def redesign(self, design: ActiveObserverDesign, reference: float) -> None:
+        """Switch to ``design`` without a bump in ``u`` (on-line stiffness re-design).
+
+        The OCF states are physical (force and its derivatives), so the plant-state estimate
+        carries over; the change in ``N r - L x_hat`` is absorbed into the active state, which
+        models whatever input-equivalent error is left: the next ``u`` is unchanged.
+        """
+        old = self.design
+        if design.num_states != old.num_states:
+            raise InvalidParameterError(
+                "design", design.num_states, f"a design with {old.num_states} augmented states"
+            )
+        self._state[:-1] = bumpless_estimate(old, design, self._state[:-1], reference)
+        self._load(design)
+
+
+def bumpless_estimate(
+    old: ActiveObserverDesign, new: ActiveObserverDesign, estimate: Any, reference: Any
+) -> Any:
+    """The estimate under ``new`` for which the law gives the same ``u`` as ``old`` did.
+
+    Only the random-walk component of the disturbance (the first disturbance state, whose output
+    weight is 1) is shifted.
+    """
+    n = old.plant.discrete.num_states
+    x_hat = estimate[:n]
+    shift = (new.reference_gain - old.reference_gain) * reference - (
+        new.feedback_gain - old.feedback_gain
+    ) @ x_hat
+    shifted = np.array(estimate, copy=True)
+    if abs(new.disturbance.output[0] - 1.0) > 1e-12:
+        raise DesignError(
+            "bumpless re-design needs the random-walk state first in the disturbance model"
+        )
+    shifted[n] = estimate[n] + shift
+    return shifted

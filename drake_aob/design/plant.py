@@ -1,0 +1,112 @@
+"""The force-control plant: a linearised robot axis in contact with Kelvin-Boltzmann tissue.
+
+The operational-space law (paper Eqs. 1-9) makes each Cartesian axis behave as
+``u = x'' + kv x'``; with the KB tissue ``f + gamma f' = beta x + alpha x'`` the transfer function
+from the control input ``u`` (m/s^2) to the contact force ``f`` (N) is Eq. 11,
+
+    G(s) = ((alpha/gamma) s + beta/gamma) / (s^3 + (kv + 1/gamma) s^2 + (kv/gamma) s),
+
+realised in observable canonical form (Eqs. 12-13) and discretised with a zero-order hold at the
+control period T (Eq. 14).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.linalg import expm
+
+from drake_aob.errors import require_non_negative, require_positive
+from drake_aob.tissue.models import KelvinBoltzmann
+
+FloatArray = NDArray[np.float64]
+
+#: Default inner velocity-loop gain kv (1/s) and control period T (s), fixed by NOTES.md.
+DEFAULT_VELOCITY_GAIN = 10.0
+DEFAULT_SAMPLE_PERIOD = 1e-3
+
+
+@dataclass(frozen=True)
+class DiscretePlant:
+    """``x_k = Phi x_{k-1} + Gamma u_{k-1}``, ``y_k = C x_k`` at period ``sample_period``."""
+
+    Phi: FloatArray
+    Gamma: FloatArray
+    C: FloatArray
+    sample_period: float
+
+    @property
+    def num_states(self) -> int:
+        return self.Phi.shape[0]
+
+
+@dataclass(frozen=True)
+class ContactPlant:
+    """Robot axis with inner velocity loop in contact with KB tissue (Eqs. 9-14).
+
+    Parameters
+    ----------
+    tissue : KelvinBoltzmann
+        Tissue parameters alpha (N s/m), beta (N/m), gamma (s).
+    velocity_gain : float
+        Inner velocity-loop gain kv, 1/s, >= 0 (default 10).
+    sample_period : float
+        Control period T, s, > 0 (default 1 ms).
+    """
+
+    tissue: KelvinBoltzmann
+    velocity_gain: float = DEFAULT_VELOCITY_GAIN
+    sample_period: float = DEFAULT_SAMPLE_PERIOD
+
+    def __post_init__(self) -> None:
+        require_non_negative("kv", self.velocity_gain, "1/s")
+        require_positive("T", self.sample_period, "s")
+
+    @classmethod
+    def from_parameters(
+        cls,
+        alpha: float,
+        beta: float,
+        gamma: float,
+        velocity_gain: float = DEFAULT_VELOCITY_GAIN,
+        sample_period: float = DEFAULT_SAMPLE_PERIOD,
+    ) -> ContactPlant:
+        return cls(
+            KelvinBoltzmann(alpha=alpha, beta=beta, gamma=gamma), velocity_gain, sample_period
+        )
+
+    def transfer_function(self) -> tuple[FloatArray, FloatArray]:
+        """Numerator and denominator of Eq. 11, highest power of s first."""
+        alpha, beta, gamma = self.tissue.alpha, self.tissue.beta, self.tissue.gamma
+        kv = self.velocity_gain
+        return (
+            np.array([alpha / gamma, beta / gamma]),
+            np.array([1.0, kv + 1.0 / gamma, kv / gamma, 0.0]),
+        )
+
+    def observable_canonical_form(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``(A, B, C)`` of Eqs. 12-13."""
+        alpha, beta, gamma = self.tissue.alpha, self.tissue.beta, self.tissue.gamma
+        kv = self.velocity_gain
+        A = np.array([[-kv - 1.0 / gamma, 1.0, 0.0], [-kv / gamma, 0.0, 1.0], [0.0, 0.0, 0.0]])
+        B = np.array([0.0, alpha / gamma, beta / gamma])
+        C = np.array([1.0, 0.0, 0.0])
+        return A, B, C
+
+    @cached_property
+    def discrete(self) -> DiscretePlant:
+        """Zero-order-hold discretisation at ``sample_period`` (Eq. 14)."""
+        A, B, C = self.observable_canonical_form()
+        n = A.shape[0]
+        block = np.zeros((n + 1, n + 1))
+        block[:n, :n] = A
+        block[:n, n] = B
+        exponential = expm(block * self.sample_period)
+        return DiscretePlant(exponential[:n, :n], exponential[:n, n], C, self.sample_period)
+
+    def with_tissue(self, tissue: KelvinBoltzmann) -> ContactPlant:
+        """The same robot axis in contact with another tissue."""
+        return ContactPlant(tissue, self.velocity_gain, self.sample_period)
