@@ -17,6 +17,8 @@ from drake_aob.errors import DrakeAobError
 #: Sub-command name -> (module under drake_aob.cli, one-line help).
 COMMANDS = {
     "identify": ("identify", "fit the six tissue models to relaxation-test CSV files"),
+    "design": ("design", "pole placement and Active Observer design with its margins"),
+    "margins": ("margins", "phase and gain margins under tissue-parameter mismatch"),
 }
 
 

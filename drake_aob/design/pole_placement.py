@@ -90,6 +90,10 @@ def step_metrics(response: FloatArray, sample_period: float) -> StepMetrics:
     return StepMetrics(crossing(0.9) - crossing(0.1), overshoot)
 
 
+#: Shortest rise time, in samples, that a design may ask for.
+MIN_RISE_SAMPLES = 5
+
+
 def _settling_steps(pole: float, sample_period: float) -> int:
     """Horizon long enough for a triple pole at ``pole`` to settle (about 12 time constants)."""
     rate = -math.log(pole) / sample_period
@@ -109,8 +113,10 @@ def triple_pole_metrics(plant: ContactPlant, pole: float) -> StepMetrics:
 def triple_pole_for_rise_time(plant: ContactPlant, rise_time: float) -> float:
     """The real triple discrete pole ``z0`` whose closed loop has 10-90 % rise time ``rise_time``.
 
-    The rise time grows monotonically as ``z0 -> 1`` over the searched range, from a few samples
-    (``z0 = exp(-3)``, close to dead-beat) to about 100 s; outside it the request is infeasible.
+    The rise time grows monotonically as ``z0 -> 1`` over the searched range, from
+    ``MIN_RISE_SAMPLES`` samples (or the fastest a pole at ``z0 = exp(-3)`` gives) to about
+    100 s; outside it the request is infeasible. Poles much faster than the tissue zero
+    ``s = -beta/alpha`` give large overshoot: the result reports it.
 
     Raises
     ------
@@ -125,7 +131,8 @@ def triple_pole_for_rise_time(plant: ContactPlant, rise_time: float) -> float:
     def excess(log_rate: float) -> float:
         return triple_pole_metrics(plant, math.exp(-math.exp(log_rate) * T)).rise_time - rise_time
 
-    fastest = excess(math.log(rate_fast)) + rise_time
+    # A 10-90 % rise within fewer samples than this is not resolved by the sampled loop.
+    fastest = max(excess(math.log(rate_fast)) + rise_time, MIN_RISE_SAMPLES * T)
     slowest = excess(math.log(rate_slow)) + rise_time
     if not fastest <= rise_time <= slowest:
         raise DesignError(

@@ -1,0 +1,81 @@
+"""Phase and gain margins of a nominal design against a mismatched tissue (paper Fig. 8).
+
+The real tissue is delta times the nominal in one parameter (--case alpha|beta|gamma) or in all
+three (--case all); L and the Active Observer stay nominal (paper Eq. 27). Also reports the
+mismatch factors nearest 1 at which the closed loop becomes unstable, searched up to 100x.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from drake_aob.cli.common import add_output_arguments, finite_float, positive_int, writable_path
+from drake_aob.cli.design_arguments import add_design_arguments, design_from_arguments
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_design_arguments(parser)
+    sweep = parser.add_argument_group("mismatch sweep")
+    sweep.add_argument("--case", required=True, choices=("alpha", "beta", "gamma", "all"))
+    sweep.add_argument("--delta-min", type=finite_float, default=0.8)
+    sweep.add_argument("--delta-max", type=finite_float, default=4.0)
+    sweep.add_argument(
+        "--steps",
+        type=positive_int,
+        default=161,
+        help="number of delta values, end points included (default 161)",
+    )
+    add_output_arguments(parser)
+
+
+def run(arguments: argparse.Namespace) -> int:
+    import numpy as np
+
+    from drake_aob.cli.common import print_json
+    from drake_aob.cli.design import finite_or_none
+    from drake_aob.design.robustness import instability_onset, mismatch_sweep
+    from drake_aob.errors import InvalidParameterError
+
+    if not 0.0 < arguments.delta_min <= arguments.delta_max:
+        raise InvalidParameterError(
+            "--delta-min", arguments.delta_min, f"> 0 and <= --delta-max ({arguments.delta_max:g})"
+        )
+    plot_path = writable_path(arguments.plot, arguments.overwrite) if arguments.plot else None
+    design = design_from_arguments(arguments)
+    deltas = np.linspace(arguments.delta_min, arguments.delta_max, arguments.steps)
+    points = mismatch_sweep(design, arguments.case, deltas)
+    rows = [
+        {
+            "delta": point.delta,
+            "phase_margin_deg": finite_or_none(point.margins.phase_margin_deg),
+            "gain_margin": finite_or_none(point.margins.gain_margin),
+            "lower_gain_margin": point.margins.lower_gain_margin,
+            "stable": point.margins.stable,
+        }
+        for point in points
+    ]
+    if arguments.json:
+        print_json(rows)
+    else:
+        lower, upper = instability_onset(design, arguments.case)
+        print(f"{'delta':>8} {'PM (deg)':>10} {'GM':>10}  stable")
+        for row in rows:
+            pm = row["phase_margin_deg"]
+            gm = row["gain_margin"]
+            print(
+                f"{row['delta']:8.4f} {pm if pm is not None else float('inf'):10.3f} "
+                f"{gm if gm is not None else float('inf'):10.4g}  {row['stable']}"
+            )
+        print(
+            f"case {arguments.case}: unstable for delta >= "
+            + (f"{upper:.4g}" if np.isfinite(upper) else "none up to 100")
+            + " and delta <= "
+            + (f"{lower:.4g}" if lower > 0 else "none down to 0.01")
+        )
+    if plot_path:
+        from drake_aob.plots.design import plot_mismatch_sweeps
+
+        plot_mismatch_sweeps({arguments.case: points}, plot_path)
+        if not arguments.json:
+            print(f"wrote {plot_path}")
+    return 0

@@ -1,0 +1,87 @@
+"""Design figures: step response and loop Bode plot, and the margins sweep of the paper's Fig. 8."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from drake_aob.design.active_observer import ActiveObserverDesign
+from drake_aob.design.loop_transfer import DiscreteStateSpace, Margins
+from drake_aob.design.pole_placement import closed_loop_step
+from drake_aob.design.robustness import SweepPoint
+from drake_aob.plots import new_figure, save_figure
+
+
+def bode_axes_data(
+    loop: DiscreteStateSpace, frequencies_hz: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Magnitude (dB) and unwrapped phase (deg) of ``loop`` at ``frequencies_hz``."""
+    response = loop.frequency_response(2 * math.pi * frequencies_hz)
+    return 20 * np.log10(np.abs(response)), np.degrees(np.unwrap(np.angle(response)))
+
+
+def plot_design(
+    design: ActiveObserverDesign, loop: DiscreteStateSpace, margins: Margins, path: Path
+) -> Path:
+    """Closed-loop step response of ``r -> f`` and the LTF Bode plot with its margins."""
+    figure, axes = new_figure(1, 3, width=4.3, height=3.4)
+    T = design.plant.sample_period
+    horizon = 6.0 * (design.metrics.rise_time if design.metrics else 1.0)
+    steps = int(horizon / T)
+    response = closed_loop_step(
+        design.plant.discrete, design.feedback_gain, design.reference_gain, steps
+    )
+    time = np.arange(steps + 1) * T
+    step_axis, magnitude_axis, phase_axis = axes[0]
+    step_axis.plot(time, response, color="k")
+    step_axis.axhline(1.0, color="0.6", ls="--", lw=0.8)
+    title = "closed loop r -> f"
+    if design.metrics:
+        metrics = design.metrics
+        title += f": rise {metrics.rise_time:.3f} s, overshoot {metrics.overshoot_pct:.2f} %"
+    step_axis.set(title=title, xlabel="time (s)", ylabel="force / reference")
+    nyquist = 0.5 / T
+    frequencies = np.geomspace(1e-2, nyquist, 2000)
+    magnitude, phase = bode_axes_data(loop, frequencies)
+    magnitude_axis.semilogx(frequencies, magnitude, color="C0")
+    magnitude_axis.axhline(0.0, color="0.6", lw=0.8)
+    magnitude_axis.set(
+        title=f"loop transfer: GM {margins.gain_margin:.3g}",
+        xlabel="frequency (Hz)",
+        ylabel="|L| (dB)",
+    )
+    phase_axis.semilogx(frequencies, phase, color="C1")
+    phase_axis.axhline(-180.0, color="0.6", lw=0.8)
+    if math.isfinite(margins.crossover_frequency_hz):
+        phase_axis.axvline(margins.crossover_frequency_hz, color="C0", ls=":", lw=0.8)
+    phase_axis.set(
+        title=f"PM {margins.phase_margin_deg:.2f} deg at {margins.crossover_frequency_hz:.3g} Hz",
+        xlabel="frequency (Hz)",
+        ylabel="phase (deg)",
+    )
+    for axis in axes[0]:
+        axis.grid(alpha=0.3, which="both")
+    return save_figure(figure, path)
+
+
+def plot_mismatch_sweeps(sweeps: Mapping[str, Sequence[SweepPoint]], path: Path) -> Path:
+    """Phase and gain margins against the mismatch factor for each case (Fig. 8)."""
+    figure, axes = new_figure(1, 2, width=5.0, height=3.6)
+    labels = {"alpha": "(a) alpha", "beta": "(b) beta", "gamma": "(c) gamma", "all": "(d) all"}
+    for case, points in sweeps.items():
+        percent = [100.0 * (point.delta - 1.0) for point in points]
+        axes[0][0].plot(percent, [p.margins.phase_margin_deg for p in points], label=labels[case])
+        gains = [
+            p.margins.gain_margin if math.isfinite(p.margins.gain_margin) else np.nan
+            for p in points
+        ]
+        axes[0][1].plot(percent, gains, label=labels[case])
+    axes[0][0].set(xlabel="parameter error (%)", ylabel="phase margin (deg)")
+    axes[0][1].set(xlabel="parameter error (%)", ylabel="gain margin (ratio)")
+    for axis in axes[0]:
+        axis.grid(alpha=0.3)
+        axis.legend(fontsize=8)
+    return save_figure(figure, path)

@@ -1,0 +1,139 @@
+"""`drake-aob design` and `drake-aob margins`: output contracts and bad input."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from drake_aob.cli.main import main
+
+STATIC = ["--alpha", "34.3", "--beta", "200", "--gamma", "0.024"]
+EQ_24 = ["--alpha", "27", "--beta", "190", "--gamma", "0.0345"]
+
+
+def run_cli(capsys, *argv: str) -> tuple[int, str, str]:
+    try:
+        code = main(list(argv))
+    except SystemExit as exit_:
+        code = exit_.code
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def test_design_json_contract(capsys):
+    code, out, _ = run_cli(capsys, "design", *STATIC, "--pole-s", "10", "--json")
+    assert code == 0
+    report = json.loads(out)
+    for key in (
+        "L",
+        "pole_z",
+        "rise_time_s",
+        "overshoot_pct",
+        "kalman_gain",
+        "phase_margin_deg",
+        "gain_margin",
+        "stable",
+    ):
+        assert key in report
+    assert report["L"] == pytest.approx([0.8077, -0.01938, 0.000756], rel=5e-3)
+    assert len(report["kalman_gain"]) == 4 and report["stable"] is True
+    assert report["rise_time_s"] == pytest.approx(0.212, abs=2e-3)
+
+
+@pytest.mark.parametrize(
+    ("pole_z", "qx", "paper_pm", "paper_gm"),
+    [
+        ("0.996", "1e-7", 87.53, 7.66),
+        ("0.994", "1e-7", 84.29, 5.92),
+        ("0.9892", "1e-7", 57.40, 4.13),
+        ("0.994", "1e-5", 79.94, 8.92),
+        ("0.994", "1e-3", 41.41, None),
+    ],
+)
+def test_design_reproduces_tables_3_and_4_from_the_command_line(
+    capsys, pole_z, qx, paper_pm, paper_gm
+):
+    code, out, _ = run_cli(capsys, "design", *EQ_24, "--pole-z", pole_z, "--qx", qx, "--json")
+    report = json.loads(out)
+    assert code == 0
+    assert report["phase_margin_deg"] == pytest.approx(paper_pm, abs=0.1)
+    if paper_gm is not None:
+        assert report["gain_margin"] == pytest.approx(paper_gm, abs=0.01)
+
+
+@pytest.mark.parametrize(
+    ("label", "pole_z"), [(0.980, "0.996"), (0.600, "0.994"), (0.225, "0.9892")]
+)
+def test_table_3_rise_time_labels_are_the_rounded_rise_times(capsys, label, pole_z):
+    _, out, _ = run_cli(capsys, "design", *EQ_24, "--pole-z", pole_z, "--json")
+    assert json.loads(out)["rise_time_s"] == pytest.approx(label, abs=6e-3)
+
+
+def test_margins_json_is_a_list_of_sweep_points(capsys):
+    code, out, _ = run_cli(
+        capsys,
+        "margins",
+        *EQ_24,
+        "--pole-z",
+        "0.994",
+        "--qx",
+        "1e-5",
+        "--case",
+        "beta",
+        "--delta-min",
+        "0.8",
+        "--delta-max",
+        "4.0",
+        "--steps",
+        "9",
+        "--json",
+    )
+    assert code == 0
+    rows = json.loads(out)
+    assert [row["delta"] for row in rows] == pytest.approx([0.8 + 0.4 * k for k in range(9)])
+    assert {"delta", "phase_margin_deg", "gain_margin", "stable"} <= set(rows[0])
+    assert all(row["stable"] for row in rows)
+
+
+def test_margins_text_reports_the_instability_onset(capsys, tmp_path):
+    plot = tmp_path / "fig8.png"
+    code, out, _ = run_cli(
+        capsys,
+        "margins",
+        *EQ_24,
+        "--pole-z",
+        "0.994",
+        "--qx",
+        "1e-5",
+        "--case",
+        "alpha",
+        "--steps",
+        "5",
+        "--plot",
+        str(plot),
+    )
+    assert code == 0 and "unstable for delta >= 10.1" in out and plot.exists()
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--alpha", "-1", "--beta", "200", "--gamma", "0.02", "--pole-s", "10"], "--alpha"),
+        (["--alpha", "5", "--beta", "0", "--gamma", "0.02", "--pole-s", "10"], "--beta"),
+        (["--alpha", "5", "--beta", "200", "--gamma", "-0.02", "--pole-s", "10"], "--gamma"),
+        ([*STATIC, "--pole-s", "10", "--dt", "0"], "--dt"),
+        ([*STATIC, "--pole-s", "10", "--kv", "-1"], "--kv"),
+        ([*STATIC, "--pole-s", "10", "--qx", "0"], "--qx"),
+        ([*STATIC, "--pole-s", "10", "--r", "-1e-3"], "--r"),
+        ([*STATIC, "--pole-z", "1.0"], "unit circle"),
+        ([*STATIC, "--pole-s", "-3"], "--pole-s"),
+        ([*STATIC, "--rise-time", "0.0001"], "infeasible"),
+        ([*STATIC, "--rise-time", "nan"], "not a finite number"),
+        ([*STATIC], "one of the arguments"),
+    ],
+)
+def test_bad_design_input_is_one_line_and_exit_code_2(capsys, argv, message):
+    code, out, err = run_cli(capsys, "design", *argv)
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and message in err and "Traceback" not in err
