@@ -58,9 +58,7 @@ def test_augmented_matrices_have_the_papers_structure():
 
 
 def test_steady_state_gain_is_the_limit_of_the_papers_recursion():
-    gains = kalman_gain_sequence(
-        DESIGN.Phi_a, DESIGN.C_a, DESIGN.Q, DESIGN.R, np.eye(4) * 1e-3, 60000
-    )
+    gains = kalman_gain_sequence(DESIGN, np.eye(4) * 1e-3, 60000)
     np.testing.assert_allclose(gains[-1], DESIGN.kalman_gain, rtol=1e-6)
     assert not np.allclose(gains[0], DESIGN.kalman_gain, rtol=1e-2)
 

@@ -160,18 +160,23 @@ def test_sampled_simulation_is_the_exact_solution_of_the_continuous_law(model):
         atol=1e-12,
         max_step=T / 4,
     )
-    np.testing.assert_allclose(model.simulate(x, T), solution.y[0], atol=1e-7)
+    force = [model.force(xk, 0.0, [wk]) for xk, wk in zip(x, solution.y[0], strict=True)]
+    np.testing.assert_allclose(model.simulate(x, T), force, atol=1e-7)
 
 
-def test_continuous_forces_of_the_stateless_models():
+def test_continuous_time_forces():
     assert Elastic(200.0).force(0.01, 0.5, []) == pytest.approx(2.0)
     assert KelvinVoigt(200.0, 10.0).force(0.01, 0.5, []) == pytest.approx(7.0)
     assert HuntCrossley(800.0, 50.0).force(0.01, 0.5, []) == pytest.approx(
         0.01**1.26 * (800.0 + 25.0)
     )
-    assert KelvinBoltzmann(27.0, 190.0, 0.0345).state_derivative(0.01, 0.0, [1.0]) == [
-        pytest.approx((1.9 - 1.0) / 0.0345)
-    ]
+    kb = KelvinBoltzmann(27.0, 190.0, 0.0345)
+    # In the lag state w = f - (alpha/gamma) x: f' = (beta x + alpha x' - f) / gamma.
+    w = 1.0 - kb.instantaneous_stiffness * 0.01
+    assert kb.force(0.01, 0.5, [w]) == pytest.approx(1.0)
+    force_rate = kb.state_derivative(0.01, 0.5, [w])[0] + kb.instantaneous_stiffness * 0.5
+    assert force_rate == pytest.approx((1.9 + 27.0 * 0.5 - 1.0) / 0.0345)
+    assert kb.force(0.01, 0.0, kb.rest_state(0.01)) == pytest.approx(1.9)
 
 
 def test_grunwald_letnikov_step_tends_to_the_exact_fractional_derivative():

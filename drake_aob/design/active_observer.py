@@ -206,21 +206,13 @@ def steady_state_kalman_gain(
 
 
 def kalman_gain_sequence(
-    Phi_a: FloatArray,
-    C_a: FloatArray,
-    Q: FloatArray,
-    R: float,
-    initial_covariance: FloatArray,
-    steps: int,
+    design: ActiveObserverDesign, initial_covariance: FloatArray, steps: int
 ) -> FloatArray:
     """The paper's time-varying gains ``K_1 .. K_steps`` from ``P_0`` (rows of the result)."""
     covariance = np.array(initial_covariance, dtype=float)
-    gains = np.empty((steps, Phi_a.shape[0]))
+    gains = np.empty((steps, design.num_states))
     for k in range(steps):
-        prior = Phi_a @ covariance @ Phi_a.T + Q
-        gain = prior @ C_a / (C_a @ prior @ C_a + R)
-        covariance = prior - np.outer(gain, C_a @ prior)
-        gains[k] = gain
+        covariance, gains[k] = advance_covariance(design, covariance)
     return gains
 
 
@@ -354,16 +346,33 @@ def linear_step_matrices(
     return stacked[:, : n + 1], stacked[:, n + 1 :]
 
 
+class AobStep:
+    """One AOB sample on the vector ``[x_hat_a; u]``: what the Drake LeafSystem's update calls.
+
+    Runs the exact linear representation of :func:`aob_update` (steady-state gain) as one
+    matrix-vector product into preallocated buffers: no allocation per call.
+    """
+
+    def __init__(self, design: ActiveObserverDesign) -> None:
+        self.design = design
+        M, N = linear_step_matrices(design)
+        self._matrix = np.hstack([M, N])
+        self._inputs = np.zeros(self._matrix.shape[1])
+        self._output = np.zeros(self._matrix.shape[0])
+
+    def __call__(self, state: FloatArray, measured_force: float, reference: float) -> FloatArray:
+        """The next ``[x_hat_a; u]`` (a buffer that the next call overwrites)."""
+        inputs = self._inputs
+        n = self._output.size
+        inputs[:n] = state
+        inputs[n] = measured_force
+        inputs[n + 1] = reference
+        np.dot(self._matrix, inputs, out=self._output)
+        return self._output
+
+
 class AobController:
     """Run-time AOB: holds ``[x_hat_a; u]`` and advances it one sample per :meth:`step`.
-
-    Examples
-    --------
-    >>> from drake_aob.design.plant import ContactPlant
-    >>> plant = ContactPlant.from_parameters(alpha=34.3, beta=200.0, gamma=0.024)
-    >>> design = design_active_observer(plant, poles_from_specification(plant, pole_s=10.0))
-    >>> controller = AobController(design)
-    >>> u = controller.step(measured_force=0.0, reference=2.0)
 
     Parameters
     ----------
@@ -375,10 +384,18 @@ class AobController:
     initial_covariance : ndarray, optional
         ``P_0`` for the time-varying gain (default: the steady-state a-posteriori covariance).
 
+    Examples
+    --------
+    >>> from drake_aob.design.plant import ContactPlant
+    >>> plant = ContactPlant.from_parameters(alpha=34.3, beta=200.0, gamma=0.024)
+    >>> design = design_active_observer(plant, poles_from_specification(plant, pole_s=10.0))
+    >>> controller = AobController(design)
+    >>> u = controller.step(measured_force=0.0, reference=2.0)
+
     Notes
     -----
-    With the steady-state gain, :meth:`step` is one matrix-vector product into preallocated
-    buffers (no allocation). The time-varying recursion adds the covariance update.
+    With the steady-state gain, :meth:`step` is one :class:`AobStep` (no allocation). The
+    time-varying recursion adds the covariance update of the paper's Kalman equations.
     """
 
     def __init__(
@@ -389,20 +406,16 @@ class AobController:
         initial_covariance: FloatArray | None = None,
     ) -> None:
         self.time_varying_gain = time_varying_gain
-        n = design.num_states
-        self._state = np.zeros(n + 1)  # [x_hat_a; u]
-        self._inputs = np.zeros(n + 3)  # [x_hat_a; u; y; r]
-        self._next = np.zeros(n + 1)
+        self._state = np.zeros(design.num_states + 1)  # [x_hat_a; u]
         self._load(design)
         if initial_covariance is None:
-            prior = design.prior_covariance
-            initial_covariance = prior - np.outer(design.kalman_gain, design.C_a @ prior)
+            initial_covariance = posterior_covariance(design)
         self.covariance = np.array(initial_covariance, dtype=float)
+        self._gain = design.kalman_gain
 
     def _load(self, design: ActiveObserverDesign) -> None:
         self.design = design
-        M, N = linear_step_matrices(design)
-        self._step_matrix = np.hstack([M, N])
+        self._step = AobStep(design)
 
     @property
     def estimate(self) -> FloatArray:
@@ -420,35 +433,28 @@ class AobController:
 
     def step(self, measured_force: float, reference: float) -> float:
         """Advance one sample with ``y_k`` (N) and ``r_k`` (N); return ``u_k`` (m/s^2)."""
-        inputs = self._inputs
-        n = inputs.size - 3
-        inputs[: n + 1] = self._state
-        inputs[n + 1] = measured_force
-        inputs[n + 2] = reference
         if self.time_varying_gain:
-            self._advance_covariance()
+            self.covariance, self._gain = advance_covariance(self.design, self.covariance)
             estimate, control = aob_update(
-                self.design, inputs[:n], inputs[n], measured_force, reference, self._gain
+                self.design,
+                self._state[:-1],
+                self._state[-1],
+                measured_force,
+                reference,
+                self._gain,
             )
-            self._state[:n] = estimate
-            self._state[n] = control
+            self._state[:-1] = estimate
+            self._state[-1] = control
         else:
-            np.dot(self._step_matrix, inputs, out=self._next)
-            self._state, self._next = self._next, self._state
+            self._state[:] = self._step(self._state, measured_force, reference)
         return float(self._state[-1])
-
-    def _advance_covariance(self) -> None:
-        design = self.design
-        prior = design.Phi_a @ self.covariance @ design.Phi_a.T + design.Q
-        self._gain = prior @ design.C_a / (design.C_a @ prior @ design.C_a + design.R)
-        self.covariance = prior - np.outer(self._gain, design.C_a @ prior)
 
     def redesign(self, design: ActiveObserverDesign, reference: float) -> None:
         """Switch to ``design`` without a bump in ``u`` (on-line stiffness re-design).
 
-        The OCF states are physical (force and its derivatives), so the plant-state estimate
-        carries over; the change in ``N r - L x_hat`` is absorbed into the active state, which
-        models whatever input-equivalent error is left: the next ``u`` is unchanged.
+        The OCF states are physical (force and its derivatives, independent of beta), so the
+        plant-state estimate carries over; the change in ``N r - L x_hat`` is absorbed into the
+        active state, which models whatever input-equivalent error is left.
         """
         old = self.design
         if design.num_states != old.num_states:
@@ -457,6 +463,21 @@ class AobController:
             )
         self._state[:-1] = bumpless_estimate(old, design, self._state[:-1], reference)
         self._load(design)
+
+
+def posterior_covariance(design: ActiveObserverDesign) -> FloatArray:
+    """Steady-state a-posteriori covariance ``P = P1 - K C_a P1``."""
+    prior = design.prior_covariance
+    return prior - np.outer(design.kalman_gain, design.C_a @ prior)
+
+
+def advance_covariance(
+    design: ActiveObserverDesign, covariance: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """One step of the paper's recursion: ``(P_k, K_k)`` from ``P_{k-1}``."""
+    prior = design.Phi_a @ covariance @ design.Phi_a.T + design.Q
+    gain = prior @ design.C_a / (design.C_a @ prior @ design.C_a + design.R)
+    return prior - np.outer(gain, design.C_a @ prior), gain
 
 
 def bumpless_estimate(

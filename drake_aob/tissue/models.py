@@ -131,16 +131,35 @@ class TissueModel(abc.ABC):
 
     # -- continuous time, for the Drake tissue system ------------------------------------------
     @abc.abstractmethod
-    def force(self, deformation: Any, deformation_rate: Any, state: Any) -> Any:
-        """Force (N) for deformation (m) and its rate (m/s) given the continuous state."""
+    def force(
+        self, deformation: Any, deformation_rate: Any, state: Any, stiffness_scale: Any = 1.0
+    ) -> Any:
+        """Force (N) for deformation (m) and its rate (m/s) given the continuous state.
 
-    def state_derivative(self, deformation: Any, deformation_rate: Any, state: Any) -> list[Any]:
+        ``stiffness_scale`` multiplies the model's stiffness parameter (:attr:`stiffness_field`),
+        for tissue whose stiffness depends on the contact point.
+        """
+
+    def state_derivative(
+        self, deformation: Any, deformation_rate: Any, state: Any, stiffness_scale: Any = 1.0
+    ) -> list[Any]:
         """Time derivative of the continuous state (empty for stateless laws)."""
         return []
 
     def rest_state(self, deformation: float = 0.0) -> list[float]:
         """Continuous state of the tissue at rest under a constant deformation."""
         return []
+
+    def free_deformation(self, state: Any, stiffness_scale: Any = 1.0) -> Any:
+        """Deformation (m) at which the force is zero in ``state``: where the free surface is.
+
+        Zero for stateless laws; for the lag models (KB, Maxwell) the unloaded tissue recovers
+        its shape over time, so a tool that left it meets it again below the rest surface.
+        """
+        return 0.0
+
+    #: Name of the parameter scaled by ``stiffness_scale`` (the model's stiffness).
+    stiffness_field: ClassVar[str] = "k"
 
 
 @dataclass(frozen=True)
@@ -175,8 +194,8 @@ class Elastic(TissueModel):
         (k,) = np.asarray(coefficients, dtype=float)
         return cls(k=k)
 
-    def force(self, deformation, deformation_rate, state):
-        return self.k * deformation
+    def force(self, deformation, deformation_rate, state, stiffness_scale=1.0):
+        return stiffness_scale * self.k * deformation
 
 
 @dataclass(frozen=True)
@@ -217,11 +236,11 @@ class KelvinVoigt(TissueModel):
         k, b = np.asarray(coefficients, dtype=float)
         return cls(k=k, b=b)
 
-    def force(self, deformation, deformation_rate, state):
-        return self.k * deformation + self.b * deformation_rate
+    def force(self, deformation, deformation_rate, state, stiffness_scale=1.0):
+        return stiffness_scale * self.k * deformation + self.b * deformation_rate
 
 
-def _first_order_hold_coefficients(
+def first_order_hold_coefficients(
     high_frequency_gain: float, lag_gain: float, time_constant: float, sample_period: float
 ) -> tuple[float, float, float]:
     """Exact first-order-hold discretisation of ``d + c / (tau s + 1)``.
@@ -275,12 +294,18 @@ class KelvinBoltzmann(TissueModel):
     -----
     Section 5.1 of the paper swaps the names alpha and gamma; this library keeps Table 1's names
     everywhere. Eq. 24's ``+0.0345 df/dt`` is a typo for ``-`` (NOTES.md).
+
+    The continuous-time law splits the force into an instantaneous spring and a lag,
+    ``f = (alpha/gamma) x + w`` with ``gamma w' = (beta - alpha/gamma) x - w``: the same ODE, with
+    a state ``w`` that stays meaningful when the tool leaves the tissue (see
+    :mod:`drake_aob.tissue.contact`).
     """
 
     alpha: float
     beta: float
     gamma: float
 
+    stiffness_field: ClassVar[str] = "beta"
     name: ClassVar[str] = "kelvin_boltzmann"
     title: ClassVar[str] = "Kelvin-Boltzmann"
     units: ClassVar[dict[str, str]] = {"alpha": "N s/m", "beta": "N/m", "gamma": "s"}
@@ -294,7 +319,7 @@ class KelvinBoltzmann(TissueModel):
     def discrete_coefficients(self, sample_period: float) -> tuple[float, float, float]:
         """``(a, b0, b1)`` of the exact first-order-hold difference equation."""
         d = self.alpha / self.gamma
-        return _first_order_hold_coefficients(d, self.beta - d, self.gamma, sample_period)
+        return first_order_hold_coefficients(d, self.beta - d, self.gamma, sample_period)
 
     def simulate(self, deformation, sample_period):
         x = _as_trajectory(deformation)
@@ -320,14 +345,25 @@ class KelvinBoltzmann(TissueModel):
         d, c = np.linalg.solve([[1.0, 1.0 - g], [-a, g - a]], [b0, b1])
         return cls(alpha=float(d) * gamma, beta=float(c + d), gamma=gamma)
 
-    def force(self, deformation, deformation_rate, state):
-        return state[0]
+    @property
+    def instantaneous_stiffness(self) -> float:
+        """``alpha / gamma``, N/m: the stiffness against a sudden deformation."""
+        return self.alpha / self.gamma
 
-    def state_derivative(self, deformation, deformation_rate, state):
-        return [(self.beta * deformation + self.alpha * deformation_rate - state[0]) / self.gamma]
+    def force(self, deformation, deformation_rate, state, stiffness_scale=1.0):
+        return self.instantaneous_stiffness * deformation + state[0]
+
+    def state_derivative(self, deformation, deformation_rate, state, stiffness_scale=1.0):
+        lag_stiffness = stiffness_scale * self.beta - self.instantaneous_stiffness
+        return [(lag_stiffness * deformation - state[0]) / self.gamma]
 
     def rest_state(self, deformation: float = 0.0) -> list[float]:
-        return [self.beta * deformation]
+        return [(self.beta - self.instantaneous_stiffness) * deformation]
+
+    def free_deformation(self, state, stiffness_scale=1.0):
+        if self.alpha == 0.0:
+            return 0.0
+        return -state[0] / self.instantaneous_stiffness
 
 
 @dataclass(frozen=True)
@@ -366,7 +402,7 @@ class Maxwell(TissueModel):
         return self.b / self.k
 
     def discrete_coefficients(self, sample_period: float) -> tuple[float, float, float]:
-        return _first_order_hold_coefficients(self.k, -self.k, self.relaxation_time, sample_period)
+        return first_order_hold_coefficients(self.k, -self.k, self.relaxation_time, sample_period)
 
     def simulate(self, deformation, sample_period):
         x = _as_trajectory(deformation)
@@ -392,14 +428,18 @@ class Maxwell(TissueModel):
         k = b0 / g
         return cls(k=k, b=k * tau)
 
-    def force(self, deformation, deformation_rate, state):
-        return state[0]
+    def force(self, deformation, deformation_rate, state, stiffness_scale=1.0):
+        return stiffness_scale * self.k * deformation + state[0]
 
-    def state_derivative(self, deformation, deformation_rate, state):
-        return [self.k * deformation_rate - state[0] / self.relaxation_time]
+    def state_derivative(self, deformation, deformation_rate, state, stiffness_scale=1.0):
+        stiffness = stiffness_scale * self.k
+        return [-(stiffness * deformation + state[0]) * stiffness / self.b]
 
     def rest_state(self, deformation: float = 0.0) -> list[float]:
-        return [0.0]
+        return [-self.k * deformation]
+
+    def free_deformation(self, state, stiffness_scale=1.0):
+        return -state[0] / (stiffness_scale * self.k)
 
 
 @dataclass(frozen=True)
@@ -455,10 +495,10 @@ class HuntCrossley(TissueModel):
         k, lam = np.asarray(coefficients, dtype=float)
         return cls(k=k, lam=lam, n=n)
 
-    def force(self, deformation, deformation_rate, state):
+    def force(self, deformation, deformation_rate, state, stiffness_scale=1.0):
         # Callers pass deformation >= 0 (the Drake system clips it); ** works on AutoDiffXd.
         power = deformation**self.n
-        return power * (self.k + self.lam * deformation_rate)
+        return power * (stiffness_scale * self.k + self.lam * deformation_rate)
 
 
 @dataclass(frozen=True)
@@ -536,7 +576,9 @@ class Fractional(TissueModel):
         (G,) = np.asarray(coefficients, dtype=float)
         return cls(G=G, r=r, memory_length=memory_length)
 
-    def force(self, deformation, deformation_rate, state):
+    stiffness_field: ClassVar[str] = "G"
+
+    def force(self, deformation, deformation_rate, state, stiffness_scale=1.0):
         raise InvalidParameterError(
             "model", self.name, "a model with a finite continuous state (use the history form)"
         )

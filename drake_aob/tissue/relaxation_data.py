@@ -19,13 +19,13 @@ finite number, non-increasing or non-uniform time, too few samples or no excitat
 from __future__ import annotations
 
 import csv
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
+from drake_aob.data_files import check_increasing_time, read_csv_columns
 from drake_aob.errors import InvalidDataError
 
 REQUIRED_COLUMNS = ("t", "x", "f")
@@ -101,15 +101,8 @@ def validate_samples(
         bad = np.flatnonzero(~np.isfinite(values))
         if bad.size:
             raise InvalidDataError(source, f"{where(int(bad[0]))}: column '{name}' is not finite")
+    check_increasing_time(source, time, lines)
     intervals = np.diff(time)
-    not_increasing = np.flatnonzero(intervals <= 0.0)
-    if not_increasing.size:
-        index = int(not_increasing[0]) + 1
-        raise InvalidDataError(
-            source,
-            f"{where(index)}: time {time[index]:g} s does not increase "
-            f"(previous sample {time[index - 1]:g} s)",
-        )
     period = float(np.median(intervals))
     uneven = np.flatnonzero(np.abs(intervals - period) > period_tolerance * period)
     if uneven.size:
@@ -147,58 +140,17 @@ def read_relaxation_csv(
     InvalidDataError
         If the file is missing, malformed or fails validation; the message names the line.
     """
-    source = str(path)
-    try:
-        handle = open(path, newline="", encoding="utf-8-sig")  # noqa: SIM115 (closed below)
-    except OSError as error:
-        raise InvalidDataError(source, f"cannot be read ({error.strerror})") from None
-    with handle:
-        reader = csv.reader(handle)
-        header = next(reader, None)
-        while header is not None and not any(cell.strip() for cell in header):
-            header = next(reader, None)
-        if header is None:
-            raise InvalidDataError(source, "is empty (expected a header row with t, x, f)")
-        names = [cell.strip() for cell in header]
-        missing = [column for column in REQUIRED_COLUMNS if column not in names]
-        if missing:
-            raise InvalidDataError(
-                source,
-                f"line {reader.line_num}: header lacks column(s) {', '.join(missing)} "
-                f"(found {', '.join(repr(n) for n in names)}; need t [s], x [m], f [N])",
-            )
-        columns = [names.index(column) for column in REQUIRED_COLUMNS]
-        rows: list[tuple[float, float, float]] = []
-        lines: list[int] = []
-        for row in reader:
-            if not any(cell.strip() for cell in row):
-                continue
-            line = reader.line_num
-            if len(row) < len(names):
-                raise InvalidDataError(
-                    source, f"line {line}: has {len(row)} fields, the header has {len(names)}"
-                )
-            values = []
-            for column, index in zip(REQUIRED_COLUMNS, columns, strict=True):
-                text = row[index].strip()
-                try:
-                    value = float(text)
-                except ValueError:
-                    raise InvalidDataError(
-                        source, f"line {line}: column '{column}' value {text!r} is not a number"
-                    ) from None
-                if not math.isfinite(value):
-                    raise InvalidDataError(
-                        source, f"line {line}: column '{column}' value {text!r} is not finite"
-                    )
-                values.append(value)
-            rows.append((values[0], values[1], values[2]))
-            lines.append(line)
-    data = np.array(rows, dtype=float).reshape(-1, 3)
+    table = read_csv_columns(path, REQUIRED_COLUMNS, "t [s], x [m], f [N]")
+    time, deformation, force = (table.values[name] for name in REQUIRED_COLUMNS)
     validate_samples(
-        source, data[:, 0], data[:, 1], data[:, 2], lines=lines, period_tolerance=period_tolerance
+        table.source,
+        time,
+        deformation,
+        force,
+        lines=table.lines,
+        period_tolerance=period_tolerance,
     )
-    return RelaxationTest(data[:, 0], data[:, 1], data[:, 2], source=source)
+    return RelaxationTest(time, deformation, force, source=table.source)
 
 
 def write_relaxation_csv(

@@ -28,16 +28,6 @@ from drake_aob.errors import (
 from drake_aob.tissue.models import KelvinBoltzmann, TissueModel
 from drake_aob.tissue.relaxation_data import RelaxationTest
 
-#: Parameter that carries a model's stiffness, scaled by the contact-point inhomogeneity.
-STIFFNESS_FIELD = {
-    "elastic": "k",
-    "kelvin_voigt": "k",
-    "kelvin_boltzmann": "beta",
-    "maxwell": "k",
-    "hunt_crossley": "k",
-    "fractional": "G",
-}
-
 
 @dataclass(frozen=True)
 class RelaxationProtocol:
@@ -101,7 +91,7 @@ class RelaxationProtocol:
 
 def with_stiffness_scale(model: TissueModel, scale: float) -> TissueModel:
     """Copy of ``model`` with its stiffness parameter multiplied by ``scale``."""
-    name = STIFFNESS_FIELD[model.name]
+    name = model.stiffness_field
     return dataclasses.replace(model, **{name: getattr(model, name) * scale})
 
 

@@ -1,0 +1,65 @@
+"""Unilateral tool-tissue contact: the tissue pushes but never pulls.
+
+A tissue model (:mod:`drake_aob.tissue.models`) is bilateral: it gives a force for any
+deformation. At a real contact the tool can leave the tissue, and the tissue's free surface then
+recovers on its own. :func:`unilateral_contact` turns a model into that contact law, for any
+scalar type (float or AutoDiffXd: only comparisons and arithmetic):
+
+* The free surface lies at the deformation where the model's force is zero for its current state,
+  :meth:`~drake_aob.tissue.models.TissueModel.free_deformation` (0 for the stateless models; for
+  Kelvin-Boltzmann ``-w / (alpha/gamma)``, which recovers to 0 with time constant
+  ``alpha / beta`` after the tool leaves).
+* While the tool's penetration (below the rest surface) exceeds it, the tool and tissue move
+  together: the tissue deformation is the penetration and the force is the model's, clipped at
+  zero (a rate-dependent stateless law can ask for pulling when the tool retracts fast).
+* Otherwise the tool is off the tissue: force 0, and the tissue deforms along its free surface.
+
+Contact is therefore regained exactly where the force is zero: for the models with a force state
+(KB, Maxwell) and for Hunt-Crossley the force is continuous through contact changes. Kelvin-Voigt
+jumps by ``b * rate`` at impact; that is the model, not the contact law.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from drake_aob.tissue.models import TissueModel
+
+
+def unilateral_contact(
+    model: TissueModel,
+    penetration: Any,
+    penetration_rate: Any,
+    state: Any,
+    stiffness_scale: Any = 1.0,
+) -> tuple[Any, list[Any], Any]:
+    """Contact force, state derivative and tissue deformation of a unilateral contact.
+
+    Parameters
+    ----------
+    model : TissueModel
+        A model with a finite continuous state (not the fractional one).
+    penetration : scalar
+        Depth of the tool tip below the tissue's rest surface, m (negative above it).
+    penetration_rate : scalar
+        Its time derivative, m/s.
+    state : sequence
+        The model's continuous state.
+    stiffness_scale : scalar
+        Local stiffness relative to the model's (inhomogeneous tissue).
+
+    Returns
+    -------
+    (force, state_derivative, deformation)
+        Force on the tool (N, >= 0), derivative of ``state``, and the tissue deformation (m).
+    """
+    free = model.free_deformation(state, stiffness_scale)
+    if penetration > free:
+        force = model.force(penetration, penetration_rate, state, stiffness_scale)
+        if force < 0.0:
+            force = 0.0 * force
+        derivative = model.state_derivative(penetration, penetration_rate, state, stiffness_scale)
+        return force, derivative, penetration
+    # Off the tissue: the free surface moves with the state; stateless laws ignore the rate.
+    derivative = model.state_derivative(free, 0.0 * penetration_rate, state, stiffness_scale)
+    return 0.0 * penetration, derivative, free
