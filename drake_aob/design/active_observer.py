@@ -168,6 +168,7 @@ class ActiveObserverDesign:
             poles=self.poles,
             covariances=self.covariances,
             disturbance=disturbance or self.disturbance,
+            with_metrics=False,
         )
 
 
@@ -255,6 +256,8 @@ def design_active_observer(
     poles: FloatArray,
     covariances: Covariances = Covariances(),
     disturbance: DisturbanceModel | None = None,
+    *,
+    with_metrics: bool = True,
 ) -> ActiveObserverDesign:
     """Pole placement plus Active Observer for ``plant``.
 
@@ -268,6 +271,9 @@ def design_active_observer(
         Qx, Qp, R.
     disturbance : DisturbanceModel, optional
         Disturbance model; the paper's random walk with ``covariances.Qp`` by default.
+    with_metrics : bool
+        Compute the rise time and overshoot of a triple-pole design (a step response; skipped
+        by on-line re-design).
 
     Raises
     ------
@@ -284,7 +290,7 @@ def design_active_observer(
     Phi_a, Gamma_a, C_a, Q = augmented_model(plant, disturbance, covariances.Qx)
     kalman, prior = steady_state_kalman_gain(Phi_a, C_a, Q, covariances.R)
     metrics = None
-    if np.allclose(poles, poles[0]) and 0.0 < poles[0] < 1.0:
+    if with_metrics and np.allclose(poles, poles[0]) and 0.0 < poles[0] < 1.0:
         metrics = triple_pole_metrics(plant, float(poles[0]))
     return ActiveObserverDesign(
         plant=plant,

@@ -23,7 +23,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from drake_aob.tissue.models import TissueModel
+from scipy.optimize import brentq
+
+from drake_aob.errors import InvalidParameterError, require_positive
+from drake_aob.tissue.models import Fractional, TissueModel
 
 
 def unilateral_contact(
@@ -63,3 +66,26 @@ def unilateral_contact(
     # Off the tissue: the free surface moves with the state; stateless laws ignore the rate.
     derivative = model.state_derivative(free, 0.0 * penetration_rate, state, stiffness_scale)
     return 0.0 * penetration, derivative, free
+
+
+def static_deformation(model: TissueModel, force: float) -> float:
+    """Held deformation (m) at which the tissue at rest pushes with ``force`` (N).
+
+    Raises
+    ------
+    InvalidParameterError
+        For a model that holds no static force (Maxwell relaxes to zero; the fractional model
+        has no rest state) or a force it cannot reach within 0.5 m.
+    """
+    require_positive("force", force, "N")
+    if isinstance(model, Fractional):
+        raise InvalidParameterError("model", model.name, "a model with a rest state")
+
+    def excess(deformation: float) -> float:
+        return model.force(deformation, 0.0, model.rest_state(deformation)) - force
+
+    if excess(0.5) <= 0.0:
+        raise InvalidParameterError(
+            "model", model.name, f"a model that holds {force:g} N at rest within 0.5 m"
+        )
+    return float(brentq(excess, 0.0, 0.5, xtol=1e-15))

@@ -1,0 +1,339 @@
+"""From a :class:`~drake_aob.scenarios.scenario.Scenario` to a Drake Diagram.
+
+The closed loop (one 1 ms tick: the sensor is sampled, the AOB and the operational-space law
+update, torques are held until the next tick)::
+
+    DisturbanceSource --surface_state--> TissueContactForce <--tool_tip_state-- ToolTipKinematics
+    TissueContactForce --contact_force--> ToolTipKinematics --generalized_contact_force--> arm
+    TissueContactForce --contact_force--> ForceSensor --measured_force--> AobForceController
+    desired force --> AobForceController --control u--> OperationalSpaceController --tau--> arm
+    arm --state--> ToolTipKinematics, OperationalSpaceController
+    ForceSensor, ToolTipKinematics --> StiffnessEstimatorSystem --beta--> AobForceController
+
+With the controller off, the operational-space law holds the tool at the depth that gives the
+desired force on the unmoving tissue, and there is no AOB: the paper's uncontrolled reference.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, VectorLogSink
+
+from drake_aob.design.active_observer import (
+    ActiveObserverDesign,
+    Covariances,
+    design_active_observer,
+    poles_from_specification,
+)
+from drake_aob.design.plant import ContactPlant
+from drake_aob.design.stiffness_estimation import StiffnessEstimator
+from drake_aob.errors import InvalidParameterError, require_positive
+from drake_aob.motion import (
+    Breathing,
+    HeartMotion,
+    RateStep,
+    StaticSurface,
+    SurfaceMotion,
+    read_motion_csv,
+)
+from drake_aob.scenarios.scenario import Scenario
+from drake_aob.systems.aob_controller import AobForceController, RedesignPolicy
+from drake_aob.systems.arm import ARM_URDF, add_probe_arm, solve_tool_tip_position
+from drake_aob.systems.disturbance import DisturbanceSource
+from drake_aob.systems.force_sensor import ForceSensor
+from drake_aob.systems.operational_space import OperationalSpaceController
+from drake_aob.systems.stiffness_estimator import StiffnessEstimatorSystem
+from drake_aob.systems.tissue_contact import TissueContactForce
+from drake_aob.systems.tool_kinematics import ToolTipKinematics
+from drake_aob.tissue.contact import static_deformation
+from drake_aob.tissue.models import KelvinBoltzmann, TissueModel, model_class
+
+#: Logged signals, by name: (system key, output port name, control periods between samples).
+#: The forces, which the metrics use, are logged every period; the rest, for plots, every 10.
+LOGGED_SIGNALS = {
+    "contact_force": ("tissue", "contact_force", 1),
+    "measured_force": ("sensor", "measured_force", 1),
+    "deformation": ("tissue", "deformation", 10),
+    "surface_state": ("disturbance", "surface_state", 10),
+    "tool_tip_state": ("tool", "tool_tip_state", 10),
+    "joint_torque": ("osc", "joint_torque", 10),
+    "control": ("aob", "control", 10),
+    "active_state": ("aob", "active_state", 10),
+    "state_estimate": ("aob", "state_estimate", 10),
+    "stiffness_estimate": ("estimator", "stiffness_estimate", 10),
+    "stiffness_variance": ("estimator", "stiffness_variance", 10),
+}
+
+
+def simulated_tissue(scenario: Scenario) -> TissueModel:
+    """The tissue model the simulation uses (may differ from the design's)."""
+    cls = model_class(scenario.tissue.model)
+    try:
+        return cls.from_parameters(dict(scenario.tissue.parameters))
+    except TypeError as error:
+        raise InvalidParameterError(
+            "tissue.parameters",
+            sorted(scenario.tissue.parameters),
+            f"the parameters of {cls.name}: {', '.join(cls.units)} ({error})",
+        ) from None
+
+
+def surface_motion(scenario: Scenario) -> SurfaceMotion:
+    """The surface motion the scenario asks for."""
+    motion = scenario.motion
+    if motion.kind == "static":
+        return StaticSurface()
+    if motion.kind == "breathing":
+        return Breathing(amplitude=motion.amplitude, frequency=motion.frequency)
+    if motion.kind == "heart":
+        steps = []
+        for pair in motion.heart_rate_steps:
+            if len(pair) != 2:
+                raise InvalidParameterError(
+                    "motion.heart_rate_steps", pair, "[time (s), rate (Hz)] pairs"
+                )
+            steps.append(RateStep(float(pair[0]), float(pair[1])))
+        return HeartMotion(
+            respiration_rate=motion.respiration_rate,
+            respiration_amplitudes=tuple(motion.respiration_amplitudes),
+            heart_rate=motion.heart_rate,
+            heart_amplitudes=tuple(motion.heart_amplitudes),
+            variability=motion.heart_rate_variability,
+            rate_steps=tuple(steps),
+        )
+    if motion.kind == "recorded":
+        if not motion.file:
+            raise InvalidParameterError("motion.file", motion.file, "a CSV file path")
+        return read_motion_csv(motion.file, end=motion.end, lowpass_hz=motion.lowpass_hz or None)
+    raise InvalidParameterError(
+        "motion.kind", motion.kind, "one of static, breathing, heart, recorded"
+    )
+
+
+def controller_design(scenario: Scenario) -> ActiveObserverDesign:
+    """The AOB design of the scenario (on its design tissue, not the simulated one)."""
+    config = scenario.controller
+    tissue = KelvinBoltzmann.from_parameters(dict(config.design_tissue))
+    plant = ContactPlant(tissue, config.velocity_gain, scenario.sample_period)
+    poles = poles_from_specification(
+        plant, rise_time=config.rise_time, pole_s=config.pole_s, pole_z=config.pole_z
+    )
+    return design_active_observer(plant, poles, Covariances(config.qx, config.qp, config.r))
+
+
+@dataclass
+class ClosedLoop:
+    """A built closed-loop Diagram with handles to its parts.
+
+    Attributes:
+        diagram: the Diagram.
+        scenario: what it was built from.
+        systems: its subsystems by key ("arm", "tool", "tissue", "disturbance", "sensor", "osc",
+            and "aob" and "estimator" when present).
+        loggers: one VectorLogSink per logged signal (see :data:`LOGGED_SIGNALS`).
+        design: the AOB design, or None with the controller off.
+        tissue_model: the simulated tissue.
+        initial_positions: arm joint positions at t = 0.
+        initial_deformation: tissue deformation at t = 0, m.
+    """
+
+    diagram: Diagram
+    scenario: Scenario
+    systems: dict[str, Any]
+    loggers: dict[str, VectorLogSink]
+    design: ActiveObserverDesign | None
+    tissue_model: TissueModel
+    initial_positions: np.ndarray
+    initial_deformation: float
+    meshcat: Any = field(default=None, repr=False)
+
+    def create_context(self) -> Context:
+        """A context at the scenario's initial conditions."""
+        context = self.diagram.CreateDefaultContext()
+        self.set_initial_conditions(context)
+        return context
+
+    def set_initial_conditions(self, context: Context) -> None:
+        arm = self.systems["arm"]
+        arm_context = arm.GetMyMutableContextFromRoot(context)
+        arm.SetPositions(arm_context, self.initial_positions)
+        arm.SetVelocities(arm_context, np.zeros(arm.num_velocities()))
+        tissue = self.systems["tissue"]
+        if tissue.num_continuous_states():
+            tissue.GetMyMutableContextFromRoot(context).SetContinuousState(
+                tissue.initial_state(self.initial_deformation)
+            )
+        osc = self.systems["osc"]
+        initial_force = (
+            self.tissue_model.force(
+                self.initial_deformation,
+                0.0,
+                self.tissue_model.rest_state(self.initial_deformation),
+            )
+            if self.initial_deformation
+            else 0.0
+        )
+        state = arm.GetPositionsAndVelocities(arm_context)
+        osc.GetMyMutableContextFromRoot(context).SetDiscreteState(
+            osc.initial_state(state, initial_force)
+        )
+
+
+def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
+    """Build the scenario's closed loop (see the module docstring)."""
+    T = require_positive("sample_period", scenario.sample_period, "s")
+    require_positive("duration", scenario.duration, "s")
+    config = scenario.controller
+    if config.kind not in ("aob", "off"):
+        raise InvalidParameterError("controller.kind", config.kind, "'aob' or 'off'")
+    require_positive("desired_force", config.desired_force, "N")
+    tissue_model = simulated_tissue(scenario)
+    motion = surface_motion(scenario)
+    design = controller_design(scenario) if config.kind == "aob" else None
+    controlled = design is not None
+
+    builder = DiagramBuilder()
+    urdf = Path(scenario.arm.urdf) if scenario.arm.urdf else ARM_URDF
+    arm = add_probe_arm(builder, urdf=urdf, with_scene_graph=meshcat is not None)
+    if not np.allclose(arm.MakeActuationMatrix(), np.eye(arm.num_velocities())):
+        raise InvalidParameterError("urdf", str(urdf), "one actuator per joint, in joint order")
+
+    surface = scenario.tissue.surface_height
+    tip_xy = np.asarray(scenario.arm.tip_xy, dtype=float)
+    # Controlled runs start touching the unloaded tissue; the uncontrolled reference starts
+    # (and stays) at the depth that gives the desired force at rest.
+    deformation = 0.0 if controlled else static_deformation(tissue_model, config.desired_force)
+    p_WoEo_W = np.array([tip_xy[0], tip_xy[1], surface - deformation])
+    q0 = solve_tool_tip_position(arm, p_WoEo_W)
+
+    systems: dict[str, Any] = {"arm": arm}
+    systems["tool"] = tool = builder.AddNamedSystem("tool_tip_kinematics", ToolTipKinematics(arm))
+    stiffness_map = None
+    if scenario.tissue.stiffness_gradient:
+        gradient, x0 = scenario.tissue.stiffness_gradient, tip_xy[0]
+
+        def stiffness_map(x, y):  # a function of the contact point; y unused here
+            return 1.0 + gradient * (x - x0)
+
+    systems["tissue"] = tissue = builder.AddNamedSystem(
+        "tissue_contact", TissueContactForce(tissue_model, stiffness_map, T)
+    )
+    systems["disturbance"] = disturbance = builder.AddNamedSystem(
+        "disturbance", DisturbanceSource(motion, surface)
+    )
+    systems["sensor"] = sensor = builder.AddNamedSystem(
+        "force_sensor",
+        ForceSensor(scenario.sensor.noise_std, scenario.sensor.bias, T, scenario.seed),
+    )
+    systems["osc"] = osc = builder.AddNamedSystem(
+        "operational_space_law",
+        OperationalSpaceController(
+            arm,
+            config.velocity_gain,
+            p_WoEo_W,
+            scenario.arm.position_gain,
+            scenario.arm.damping_gain,
+            "force" if controlled else "position",
+            T,
+        ),
+    )
+    connect = builder.Connect
+    connect(arm.get_state_output_port(), tool.GetInputPort("arm_state"))
+    connect(arm.get_state_output_port(), osc.GetInputPort("arm_state"))
+    connect(tool.GetOutputPort("tool_tip_state"), tissue.GetInputPort("tool_tip_state"))
+    connect(disturbance.GetOutputPort("surface_state"), tissue.GetInputPort("surface_state"))
+    connect(tissue.GetOutputPort("contact_force"), tool.GetInputPort("contact_force"))
+    connect(tissue.GetOutputPort("contact_force"), sensor.GetInputPort("contact_force"))
+    connect(
+        tool.GetOutputPort("generalized_contact_force"),
+        arm.get_applied_generalized_force_input_port(),
+    )
+    connect(sensor.GetOutputPort("measured_force"), osc.GetInputPort("measured_force"))
+    connect(osc.GetOutputPort("joint_torque"), arm.get_actuation_input_port())
+
+    if controlled:
+        desired = builder.AddNamedSystem(
+            "desired_force", ConstantVectorSource([config.desired_force])
+        )
+        redesign = None
+        if scenario.estimator.enabled:
+            redesign = RedesignPolicy(
+                scenario.estimator.redesign_period, scenario.estimator.redesign_deadband
+            )
+        systems["aob"] = aob = builder.AddNamedSystem(
+            "aob_controller", AobForceController(design, redesign)
+        )
+        connect(sensor.GetOutputPort("measured_force"), aob.GetInputPort("measured_force"))
+        connect(desired.get_output_port(), aob.GetInputPort("desired_force"))
+        connect(aob.GetOutputPort("control"), osc.GetInputPort("force_command"))
+        if scenario.estimator.enabled:
+            nominal = design.plant.tissue
+            estimator = StiffnessEstimator(
+                nominal.alpha,
+                nominal.gamma,
+                T,
+                scenario.estimator.process_variance,
+                scenario.estimator.measurement_variance,
+            )
+            systems["estimator"] = estimator_system = builder.AddNamedSystem(
+                "stiffness_estimator",
+                StiffnessEstimatorSystem(
+                    estimator, nominal.beta, scenario.estimator.initial_variance, p_WoEo_W[2]
+                ),
+            )
+            connect(
+                sensor.GetOutputPort("measured_force"),
+                estimator_system.GetInputPort("measured_force"),
+            )
+            connect(
+                tool.GetOutputPort("tool_tip_state"),
+                estimator_system.GetInputPort("tool_tip_state"),
+            )
+            connect(
+                estimator_system.GetOutputPort("stiffness_estimate"),
+                aob.GetInputPort("stiffness_estimate"),
+            )
+    else:
+        hold = builder.AddNamedSystem("no_force_command", ConstantVectorSource([0.0]))
+        connect(hold.get_output_port(), osc.GetInputPort("force_command"))
+
+    loggers = {}
+    for name, (key, port, periods) in LOGGED_SIGNALS.items():
+        if key in systems:
+            logger = LogVectorOutput(systems[key].GetOutputPort(port), builder, periods * T)
+            logger.set_name(f"log_{name}")
+            loggers[name] = logger
+    if meshcat is not None:
+        _add_visualization(builder, meshcat, disturbance, surface, tip_xy)
+    diagram = builder.Build()
+    diagram.set_name(f"drake_aob_{scenario.name}")
+    return ClosedLoop(
+        diagram, scenario, systems, loggers, design, tissue_model, q0, deformation, meshcat
+    )
+
+
+def _add_visualization(builder, meshcat, disturbance, surface: float, tip_xy) -> None:
+    from pydrake.visualization import AddDefaultVisualization
+
+    from drake_aob.systems.visualization import TissueSurfaceVisualizer
+
+    AddDefaultVisualization(builder, meshcat)
+    visualizer = builder.AddNamedSystem(
+        "tissue_surface_visualizer", TissueSurfaceVisualizer(meshcat, tip_xy)
+    )
+    builder.Connect(
+        disturbance.GetOutputPort("surface_state"), visualizer.GetInputPort("surface_state")
+    )
+
+
+def contact_settling_time(design: ActiveObserverDesign | None) -> float:
+    """A time after which the step to the desired force has settled, s (5 rise times)."""
+    if design is None or design.metrics is None or not math.isfinite(design.metrics.rise_time):
+        return 1.0
+    return 5.0 * design.metrics.rise_time

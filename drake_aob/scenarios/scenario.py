@@ -1,0 +1,246 @@
+"""Scenarios: the data that defines a closed-loop experiment, loadable from YAML.
+
+A :class:`Scenario` is plain data (nested dataclasses) read with
+``pydrake.common.yaml.yaml_load_typed``; :func:`drake_aob.scenarios.builder.build_closed_loop`
+turns one into a Drake Diagram. The three presets follow the paper (Section 5 and NOTES.md):
+
+* ``static``: in-vitro tissue alpha 34.3 N s/m, beta 200 N/m, gamma 0.024 s; AOB with R 0.01,
+  Qx 1e-9, Qp 1e-5; triple pole at s = -10 (rise 213 ms); desired 2 N; beta estimated on-line.
+* ``breathing``: PVC phantom alpha 5.0, beta 290, gamma 0.02; Qx 1e-11, Qp 1e-6, R 1e-2; 0.080 s
+  rise time; desired 2 N; 0.2 Hz, 5 mm sinusoid.
+* ``heart``: the same phantom and design under the synthetic beating heart of
+  :class:`drake_aob.motion.HeartMotion`.
+
+A YAML file overrides any field of a preset (``drake-aob simulate breathing --scenario f.yaml``)::
+
+    duration: 30.0
+    sensor: {noise_std: 0.0}
+    tissue: {parameters: {alpha: 5.0, beta: 350.0, gamma: 0.02}}
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+from pydrake.systems.analysis import SimulatorConfig
+
+from drake_aob.errors import InvalidDataError, InvalidParameterError
+
+#: The scenario presets, by name.
+PRESETS = ("static", "breathing", "heart")
+
+
+def _kb(alpha: float, beta: float, gamma: float) -> dict[str, float]:
+    return {"alpha": alpha, "beta": beta, "gamma": gamma}
+
+
+@dataclass
+class TissueConfig:
+    """The simulated tissue.
+
+    Attributes:
+        model: a model name of :data:`drake_aob.tissue.models.MODELS`.
+        parameters: its parameters (JSON names, SI units).
+        stiffness_gradient: inhomogeneity, relative stiffness change per metre along world x
+            from the initial contact point (0 = homogeneous).
+        surface_height: nominal height of the tissue surface, m.
+    """
+
+    model: str = "kelvin_boltzmann"
+    parameters: dict[str, float] = field(default_factory=lambda: _kb(5.0, 290.0, 0.02))
+    stiffness_gradient: float = 0.0
+    surface_height: float = 0.04
+
+
+@dataclass
+class MotionConfig:
+    """Motion of the tissue surface (see :mod:`drake_aob.motion`).
+
+    Attributes:
+        kind: "static", "breathing", "heart" or "recorded".
+        amplitude, frequency: breathing sinusoid, m and Hz.
+        respiration_rate, respiration_amplitudes, heart_rate, heart_amplitudes: synthetic heart,
+            Hz and m per harmonic.
+        heart_rate_variability: relative sinusoidal heart-rate modulation.
+        heart_rate_steps: [time (s), new rate (Hz)] pairs (arrhythmia).
+        file: recorded motion CSV (t in s, z in m or z_mm in mm).
+        end: "loop" or "hold" after the recording ends.
+        lowpass_hz: low-pass the recording at this frequency (0 = off).
+    """
+
+    kind: str = "static"
+    amplitude: float = 0.005
+    frequency: float = 0.2
+    respiration_rate: float = 0.2
+    respiration_amplitudes: list[float] = field(default_factory=lambda: [2.5e-3, 0.5e-3])
+    heart_rate: float = 1.2
+    heart_amplitudes: list[float] = field(default_factory=lambda: [1.5e-3, 0.8e-3, 0.4e-3, 2e-4])
+    heart_rate_variability: float = 0.0
+    heart_rate_steps: list[list[float]] = field(default_factory=list)
+    file: str = ""
+    end: str = "loop"
+    lowpass_hz: float = 0.0
+
+
+@dataclass
+class ControllerConfig:
+    """The force controller and the design model it is built on.
+
+    Attributes:
+        kind: "aob" (the paper's Active Observer) or "off" (the robot holds its position).
+        desired_force: N.
+        design_tissue: the KB parameters the design uses (off-line identification).
+        velocity_gain: kv, 1/s.
+        rise_time, pole_s, pole_z: exactly one: the triple closed-loop pole.
+        qx, qp, r: AOB covariances.
+    """
+
+    kind: str = "aob"
+    desired_force: float = 2.0
+    design_tissue: dict[str, float] = field(default_factory=lambda: _kb(5.0, 290.0, 0.02))
+    velocity_gain: float = 10.0
+    rise_time: float | None = 0.080
+    pole_s: float | None = None
+    pole_z: float | None = None
+    qx: float = 1e-11
+    qp: float = 1e-6
+    r: float = 1e-2
+
+
+@dataclass
+class EstimatorConfig:
+    """On-line estimation of beta (Section 5.1) and the controller re-design it drives.
+
+    Attributes:
+        enabled: run the estimator and re-design the AOB on-line.
+        process_variance: Q_beta, (N/m)^2 per sample.
+        measurement_variance: R_beta, N^2.
+        initial_variance: P_0, (N/m)^2.
+        redesign_period: s between re-design checks.
+        redesign_deadband: relative change of beta that triggers a re-design.
+    """
+
+    enabled: bool = False
+    process_variance: float = 1e-2
+    measurement_variance: float = 4e-4
+    initial_variance: float = 1e4
+    redesign_period: float = 0.1
+    redesign_deadband: float = 2e-3
+
+
+@dataclass
+class SensorConfig:
+    """Force sensor: white noise standard deviation (N) and bias (N)."""
+
+    noise_std: float = 0.02
+    bias: float = 0.0
+
+
+@dataclass
+class ArmConfig:
+    """The arm and its operational-space law.
+
+    Attributes:
+        urdf: path of the arm URDF ("" = the shipped urdf/probe_arm.urdf).
+        tip_xy: horizontal position of the contact point, m.
+        position_gain, damping_gain: PD gains of the position-held axes, 1/s^2 and 1/s.
+    """
+
+    urdf: str = ""
+    tip_xy: list[float] = field(default_factory=lambda: [0.30, 0.0])
+    position_gain: float = 400.0
+    damping_gain: float = 40.0
+
+
+def _default_simulator() -> SimulatorConfig:
+    # Fixed-step RK3 at the control period: the torque is piecewise constant on it, and the
+    # fastest continuous dynamics (tissue lag gamma >= 20 ms) are 20x slower.
+    return SimulatorConfig(
+        integration_scheme="runge_kutta3", max_step_size=1e-3, use_error_control=False
+    )
+
+
+@dataclass
+class Scenario:
+    """A closed-loop experiment.
+
+    Attributes:
+        name: label for reports.
+        duration: simulated time, s.
+        seed: sensor-noise seed.
+        sample_period: control period T, s.
+        metrics_start: start of the window in which force errors are measured, s (the initial
+            approach to the desired force lies before it).
+        tissue, motion, controller, estimator, sensor, arm: see their classes.
+        simulator: Drake's integrator settings.
+    """
+
+    name: str = "custom"
+    duration: float = 20.0
+    seed: int = 0
+    sample_period: float = 1e-3
+    metrics_start: float = 5.0
+    tissue: TissueConfig = field(default_factory=TissueConfig)
+    motion: MotionConfig = field(default_factory=MotionConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
+    sensor: SensorConfig = field(default_factory=SensorConfig)
+    arm: ArmConfig = field(default_factory=ArmConfig)
+    simulator: SimulatorConfig = field(default_factory=_default_simulator)
+
+
+def preset(name: str) -> Scenario:
+    """The ``static``, ``breathing`` or ``heart`` scenario of the paper's Section 5."""
+    if name == "static":
+        static_tissue = _kb(34.3, 200.0, 0.024)
+        return Scenario(
+            name="static",
+            duration=10.0,
+            metrics_start=3.0,
+            tissue=TissueConfig(parameters=dict(static_tissue)),
+            motion=MotionConfig(kind="static"),
+            controller=ControllerConfig(
+                design_tissue=dict(static_tissue),
+                rise_time=None,
+                pole_s=10.0,
+                qx=1e-9,
+                qp=1e-5,
+                r=1e-2,
+            ),
+            estimator=EstimatorConfig(enabled=True),
+        )
+    if name == "breathing":
+        return Scenario(name="breathing", motion=MotionConfig(kind="breathing"))
+    if name == "heart":
+        return Scenario(name="heart", motion=MotionConfig(kind="heart"))
+    raise InvalidParameterError("scenario", name, f"one of {', '.join(PRESETS)}")
+
+
+def load_scenario(path: str | Path, defaults: Scenario | None = None) -> Scenario:
+    """Read a YAML scenario; fields it leaves out come from ``defaults`` (a preset).
+
+    Maps (tissue parameters) replace the default map rather than merge into it, so that a file
+    may switch the tissue model.
+    """
+    try:
+        text = Path(path).read_text()
+    except OSError as error:
+        raise InvalidDataError(str(path), f"cannot be read ({error.strerror})") from None
+    try:
+        return yaml_load_typed(
+            schema=Scenario,
+            data=text,
+            defaults=copy.deepcopy(defaults or Scenario()),
+            retain_map_defaults=False,
+        )
+    except (RuntimeError, TypeError, ValueError) as error:
+        message = " ".join(str(error).split())
+        raise InvalidDataError(str(path), f"is not a valid scenario: {message}") from None
+
+
+def dump_scenario(scenario: Scenario) -> str:
+    """The YAML text of ``scenario``."""
+    return yaml_dump_typed(scenario)

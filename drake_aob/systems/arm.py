@@ -1,0 +1,77 @@
+"""The probe arm (``urdf/probe_arm.urdf``) in a MultibodyPlant, and its kinematic helpers."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import DiagramBuilder
+
+from drake_aob.errors import InvalidParameterError
+
+#: The arm's URDF, shipped with the package's repository.
+ARM_URDF = Path(__file__).resolve().parents[2] / "urdf" / "probe_arm.urdf"
+#: Name of the tool-tip frame Eo in the URDF.
+TOOL_TIP_FRAME = "tool_tip"
+#: A configuration with the probe pointing straight down, used as the IK starting guess.
+PROBE_DOWN_CONFIGURATION = np.array([0.0, 0.0, np.pi / 2])
+
+
+def add_probe_arm(
+    builder: DiagramBuilder, *, urdf: Path = ARM_URDF, with_scene_graph: bool = False
+) -> MultibodyPlant:
+    """Add the arm to ``builder`` as a continuous-time plant with its base welded to the world.
+
+    ``with_scene_graph`` registers its visual geometry with a SceneGraph (for Meshcat).
+    """
+    if not Path(urdf).exists():
+        raise InvalidParameterError("urdf", str(urdf), "an existing URDF file")
+    if with_scene_graph:
+        plant, _ = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+    else:
+        plant = builder.AddSystem(MultibodyPlant(time_step=0.0))
+    plant.set_name("arm")
+    Parser(plant).AddModels(str(urdf))
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base"))
+    plant.Finalize()
+    return plant
+
+
+def joint_damping(plant: MultibodyPlant) -> np.ndarray:
+    """Viscous damping of each generalized velocity (N m s/rad), from the URDF."""
+    damping = np.zeros(plant.num_velocities())
+    for index in plant.GetJointIndices():
+        joint = plant.get_joint(index)
+        if joint.num_velocities():
+            start = joint.velocity_start()
+            damping[start : start + joint.num_velocities()] = joint.default_damping_vector()
+    return damping
+
+
+def solve_tool_tip_position(
+    plant: MultibodyPlant,
+    p_WoEo_W: np.ndarray,
+    guess: np.ndarray = PROBE_DOWN_CONFIGURATION,
+    *,
+    tolerance: float = 1e-12,
+    iterations: int = 50,
+) -> np.ndarray:
+    """Joint positions that put the tool tip at ``p_WoEo_W`` (Newton on the 3x3 Jacobian)."""
+    context = plant.CreateDefaultContext()
+    frame = plant.GetFrameByName(TOOL_TIP_FRAME)
+    world = plant.world_frame()
+    q = np.array(guess, dtype=float)
+    target = np.asarray(p_WoEo_W, dtype=float)
+    for _ in range(iterations):
+        plant.SetPositions(context, q)
+        error = target - plant.CalcPointsPositions(context, frame, np.zeros(3), world).ravel()
+        if np.linalg.norm(error) < tolerance:
+            return q
+        jacobian = plant.CalcJacobianTranslationalVelocity(
+            context, JacobianWrtVariable.kV, frame, np.zeros(3), world, world
+        )
+        q = q + np.linalg.solve(jacobian, error)
+    raise InvalidParameterError("tool tip position", target.tolist(), "within the arm's reach")

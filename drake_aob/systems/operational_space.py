@@ -1,0 +1,178 @@
+"""The operational-space law that makes the tool-tip axes behave as ``u = x'' + kv x'``."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.math import inv
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from drake_aob.errors import InvalidParameterError, require_non_negative
+from drake_aob.systems.arm import TOOL_TIP_FRAME, joint_damping
+
+#: The z axis modes: force control takes the controller's u; position holds a height.
+AXIS_MODES = ("force", "position")
+
+
+def _solve(matrix, vector):
+    """``matrix^-1 vector`` for float (LAPACK) or AutoDiffXd (pydrake.math.inv) entries."""
+    if matrix.dtype == object:
+        return inv(matrix) @ vector
+    return np.linalg.solve(matrix, vector)
+
+
+@TemplateSystem.define("OperationalSpaceController_")
+def OperationalSpaceController_(T):
+    class Impl(LeafSystem_[T]):
+        """Computed-torque law of the paper's Eqs. 1-9 for the tool tip Eo.
+
+        With the plant's own mass matrix M, bias term C v, gravity tau_g, joint damping D and
+        translational Jacobian J (square and invertible for this 3-DOF arm) the torque
+
+            tau = M J^-1 (a_des - Jdot v) + C v - tau_g + D v - J^T F_hat_Eo_W
+
+        gives the tip acceleration ``a = a_des`` whatever the contact force, up to the error of
+        the measured force ``F_hat_Eo_W = [0, 0, f_measured]``. This is the paper's
+        ``tau = J^T (Mx U + Vx + Gx + F_e_hat)`` (Eq. 6) computed in joint space, where it needs
+        no inverse of ``Mx = J^-T M J^-1``. The x and y axes hold their position (PD); along z
+        the force-control coordinate is the penetration ``x = -z``, so ``u = x'' + kv x'`` reads
+        ``a_des_z = -u - kv z'``. In ``position`` mode (no force control) z holds
+        ``hold_height`` with the same PD.
+
+        The law runs in the 1 ms control update, as on a real robot: the update samples the arm
+        state and the measured force and holds ``tau = tau_0 + b u``, affine in the force
+        command, until the next sample. The command enters without a sample of delay (the
+        AOB's ``u_k`` from the same tick); with ``update_period=None`` the law is instead
+        evaluated continuously (for Drake's linearisation, which needs a continuous plant).
+
+        Input ports:   arm_state [q; v] (rad, rad/s), force_command u (m/s^2, penetration axis),
+                       measured_force f (N)
+        Output ports:  joint_torque tau (N m)
+        State:         one discrete group [tau_0 (N m); b (N m s^2/m)], updated every
+                       ``update_period`` (none when continuous)
+
+        Args:
+            plant: the finalized arm plant (float).
+            velocity_gain: kv, 1/s.
+            hold_position: [x, y, z] the tip holds on the position-controlled axes, m.
+            position_gain: kp of the PD axes, 1/s^2.
+            damping_gain: kd of the PD axes, 1/s.
+            axis_mode: "force" or "position" for the z axis.
+            update_period: s, or None for a continuous law.
+        """
+
+        def _construct(
+            self,
+            plant,
+            velocity_gain: float,
+            hold_position,
+            position_gain=400.0,
+            damping_gain=40.0,
+            axis_mode="force",
+            update_period=1e-3,
+            converter=None,
+        ):
+            LeafSystem_[T].__init__(self, converter=converter)
+            if axis_mode not in AXIS_MODES:
+                raise InvalidParameterError("axis_mode", axis_mode, f"one of {AXIS_MODES}")
+            self._source_plant = plant
+            self._plant = plant if T is float else plant.ToScalarType[T]()
+            self._context = self._plant.CreateDefaultContext()
+            self._frame = self._plant.GetFrameByName(TOOL_TIP_FRAME)
+            self._world = self._plant.world_frame()
+            self._damping = joint_damping(plant)
+            self.velocity_gain = require_non_negative("kv", velocity_gain, "1/s")
+            self.hold_position = np.asarray(hold_position, dtype=float)
+            self.position_gain = position_gain
+            self.damping_gain = damping_gain
+            self.axis_mode = axis_mode
+            self.update_period = update_period
+            nv = plant.num_velocities()
+            self._arm_state = self.DeclareVectorInputPort("arm_state", plant.num_multibody_states())
+            self._force_command = self.DeclareVectorInputPort("force_command", 1)
+            self._measured_force = self.DeclareVectorInputPort("measured_force", 1)
+            command = {self._force_command.ticket()}
+            if update_period is None:
+                depends = command | {self._arm_state.ticket(), self._measured_force.ticket()}
+            else:
+                self.DeclareDiscreteState(2 * nv)
+                self.DeclarePeriodicDiscreteUpdateEvent(update_period, 0.0, self._update_torque)
+                # The held law depends on the state it sampled and the command, not on the arm
+                # state now: integrator stages between samples do not re-evaluate it.
+                depends = command | {self.xd_ticket()}
+            self.DeclareVectorOutputPort(
+                "joint_torque", nv, self._calc_joint_torque, prerequisites_of_calc=depends
+            )
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(
+                self,
+                other._source_plant,
+                other.velocity_gain,
+                other.hold_position,
+                other.position_gain,
+                other.damping_gain,
+                other.axis_mode,
+                other.update_period,
+                converter=converter,
+            )
+
+        def affine_law(self, arm_state, measured_force):
+            """``(tau_0, b)`` with ``tau = tau_0 + b u`` at this arm state and measured force."""
+            plant, context = self._plant, self._context
+            plant.SetPositionsAndVelocities(context, arm_state)
+            nq = plant.num_positions()
+            v = arm_state[nq:]
+            zero = np.zeros(3)
+            J = plant.CalcJacobianTranslationalVelocity(
+                context, JacobianWrtVariable.kV, self._frame, zero, self._world, self._world
+            )
+            Jdot_v = plant.CalcBiasTranslationalAcceleration(
+                context, JacobianWrtVariable.kV, self._frame, zero, self._world, self._world
+            )[:, 0]
+            p = plant.CalcPointsPositions(context, self._frame, zero, self._world)[:, 0]
+            tip_velocity = J @ v
+            error = self.hold_position - p
+            a_des = self.position_gain * error - self.damping_gain * tip_velocity
+            command_direction = np.zeros(3)
+            if self.axis_mode == "force":
+                a_des[2] = -self.velocity_gain * tip_velocity[2]
+                command_direction[2] = -1.0
+            M = plant.CalcMassMatrix(context)
+            bias = (
+                plant.CalcBiasTerm(context)
+                - plant.CalcGravityGeneralizedForces(context)
+                + self._damping * v
+                - J[2] * measured_force
+            )
+            # One solve for both right-hand sides: the acceleration and the command direction.
+            joint = M @ _solve(J, np.column_stack([a_des - Jdot_v, command_direction]))
+            return joint[:, 0] + bias, joint[:, 1]
+
+        def _update_torque(self, context, discrete_state):
+            tau_0, b = self.affine_law(
+                self._arm_state.Eval(context), self._measured_force.Eval(context)[0]
+            )
+            discrete_state.set_value(np.concatenate([tau_0, b]))
+
+        def _calc_joint_torque(self, context, output):
+            command = self._force_command.Eval(context)[0]
+            if self.update_period is None:
+                tau_0, b = self.affine_law(
+                    self._arm_state.Eval(context), self._measured_force.Eval(context)[0]
+                )
+            else:
+                held = context.get_discrete_state_vector().CopyToVector()
+                nv = held.size // 2
+                tau_0, b = held[:nv], held[nv:]
+            output.SetFromVector(tau_0 + b * command)
+
+        def initial_state(self, arm_state, measured_force: float = 0.0) -> np.ndarray:
+            """The held law for a context that starts at ``arm_state``."""
+            return np.concatenate(self.affine_law(np.asarray(arm_state, float), measured_force))
+
+    return Impl
+
+
+OperationalSpaceController = OperationalSpaceController_[None]
