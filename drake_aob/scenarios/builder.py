@@ -3,12 +3,13 @@
 The closed loop (one 1 ms tick: the sensor is sampled, the AOB and the operational-space law
 update, torques are held until the next tick)::
 
-    DisturbanceSource --surface_state--> TissueContactForce <--tool_tip_state-- ToolTipKinematics
-    TissueContactForce --contact_force--> ToolTipKinematics --generalized_contact_force--> arm
+    DisturbanceSource --surface_state--> TissueContactForce <--state-- arm
+    TissueContactForce --generalized_contact_force (J^T f)--> arm
     TissueContactForce --contact_force--> ForceSensor --measured_force--> AobForceController
-    desired force --> AobForceController --control u--> OperationalSpaceController --tau--> arm
-    arm --state--> ToolTipKinematics, OperationalSpaceController
-    ForceSensor, ToolTipKinematics --> StiffnessEstimatorSystem --beta--> AobForceController
+    desired force --> reference filter --> AobForceController --control u-->
+        OperationalSpaceController --joint_torque--> arm
+    arm --state--> OperationalSpaceController <--measured_force-- ForceSensor
+    ForceSensor, TissueContactForce.tool_tip_state --> StiffnessEstimatorSystem --beta--> AOB
 
 With the controller off, the operational-space law holds the tool at the depth that gives the
 desired force on the unmoving tissue, and there is no AOB: the paper's uncontrolled reference.
@@ -23,7 +24,12 @@ from typing import Any
 
 import numpy as np
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, VectorLogSink
+from pydrake.systems.primitives import (
+    ConstantVectorSource,
+    FirstOrderLowPassFilter,
+    LogVectorOutput,
+    VectorLogSink,
+)
 
 from drake_aob.design.active_observer import (
     ActiveObserverDesign,
@@ -50,7 +56,6 @@ from drake_aob.systems.force_sensor import ForceSensor
 from drake_aob.systems.operational_space import OperationalSpaceController
 from drake_aob.systems.stiffness_estimator import StiffnessEstimatorSystem
 from drake_aob.systems.tissue_contact import TissueContactForce
-from drake_aob.systems.tool_kinematics import ToolTipKinematics
 from drake_aob.tissue.contact import static_deformation
 from drake_aob.tissue.models import KelvinBoltzmann, TissueModel, model_class
 
@@ -61,7 +66,7 @@ LOGGED_SIGNALS = {
     "measured_force": ("sensor", "measured_force", 1),
     "deformation": ("tissue", "deformation", 10),
     "surface_state": ("disturbance", "surface_state", 10),
-    "tool_tip_state": ("tool", "tool_tip_state", 10),
+    "tool_tip_state": ("tissue", "tool_tip_state", 10),
     "joint_torque": ("osc", "joint_torque", 10),
     "control": ("aob", "control", 10),
     "active_state": ("aob", "active_state", 10),
@@ -134,7 +139,7 @@ class ClosedLoop:
     Attributes:
         diagram: the Diagram.
         scenario: what it was built from.
-        systems: its subsystems by key ("arm", "tool", "tissue", "disturbance", "sensor", "osc",
+        systems: its subsystems by key ("arm", "tissue", "disturbance", "sensor", "osc",
             and "aob" and "estimator" when present).
         loggers: one VectorLogSink per logged signal (see :data:`LOGGED_SIGNALS`).
         design: the AOB design, or None with the controller off.
@@ -213,7 +218,6 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
     q0 = solve_tool_tip_position(arm, p_WoEo_W)
 
     systems: dict[str, Any] = {"arm": arm}
-    systems["tool"] = tool = builder.AddNamedSystem("tool_tip_kinematics", ToolTipKinematics(arm))
     stiffness_map = None
     if scenario.tissue.stiffness_gradient:
         gradient, x0 = scenario.tissue.stiffness_gradient, tip_xy[0]
@@ -222,7 +226,7 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
             return 1.0 + gradient * (x - x0)
 
     systems["tissue"] = tissue = builder.AddNamedSystem(
-        "tissue_contact", TissueContactForce(tissue_model, stiffness_map, T)
+        "tissue_contact", TissueContactForce(arm, tissue_model, stiffness_map, T)
     )
     systems["disturbance"] = disturbance = builder.AddNamedSystem(
         "disturbance", DisturbanceSource(motion, surface)
@@ -244,14 +248,12 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
         ),
     )
     connect = builder.Connect
-    connect(arm.get_state_output_port(), tool.GetInputPort("arm_state"))
+    connect(arm.get_state_output_port(), tissue.GetInputPort("arm_state"))
     connect(arm.get_state_output_port(), osc.GetInputPort("arm_state"))
-    connect(tool.GetOutputPort("tool_tip_state"), tissue.GetInputPort("tool_tip_state"))
     connect(disturbance.GetOutputPort("surface_state"), tissue.GetInputPort("surface_state"))
-    connect(tissue.GetOutputPort("contact_force"), tool.GetInputPort("contact_force"))
     connect(tissue.GetOutputPort("contact_force"), sensor.GetInputPort("contact_force"))
     connect(
-        tool.GetOutputPort("generalized_contact_force"),
+        tissue.GetOutputPort("generalized_contact_force"),
         arm.get_applied_generalized_force_input_port(),
     )
     connect(sensor.GetOutputPort("measured_force"), osc.GetInputPort("measured_force"))
@@ -261,6 +263,13 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
         desired = builder.AddNamedSystem(
             "desired_force", ConstantVectorSource([config.desired_force])
         )
+        time_constant = reference_time_constant(scenario, design)
+        if time_constant > 0.0:
+            shaped = builder.AddNamedSystem(
+                "reference_filter", FirstOrderLowPassFilter(time_constant)
+            )
+            builder.Connect(desired.get_output_port(), shaped.get_input_port())
+            desired = shaped
         redesign = None
         if scenario.estimator.enabled:
             redesign = RedesignPolicy(
@@ -292,7 +301,7 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
                 estimator_system.GetInputPort("measured_force"),
             )
             connect(
-                tool.GetOutputPort("tool_tip_state"),
+                tissue.GetOutputPort("tool_tip_state"),
                 estimator_system.GetInputPort("tool_tip_state"),
             )
             connect(
@@ -332,8 +341,16 @@ def _add_visualization(builder, meshcat, disturbance, surface: float, tip_xy) ->
     )
 
 
-def contact_settling_time(design: ActiveObserverDesign | None) -> float:
-    """A time after which the step to the desired force has settled, s (5 rise times)."""
-    if design is None or design.metrics is None or not math.isfinite(design.metrics.rise_time):
-        return 1.0
-    return 5.0 * design.metrics.rise_time
+def reference_time_constant(scenario: Scenario, design: ActiveObserverDesign) -> float:
+    """Time constant of the desired-force filter, s (see ``ControllerConfig``)."""
+    configured = scenario.controller.reference_time_constant
+    if configured is None:
+        tissue = design.plant.tissue
+        return tissue.alpha / tissue.beta
+    if configured < 0.0 or not math.isfinite(configured):
+        raise InvalidParameterError(
+            "controller.reference_time_constant",
+            configured,
+            ">= 0 s, or null to cancel the tissue zero",
+        )
+    return configured

@@ -96,6 +96,10 @@ class ControllerConfig:
         velocity_gain: kv, 1/s.
         rise_time, pole_s, pole_z: exactly one: the triple closed-loop pole.
         qx, qp, r: AOB covariances.
+        reference_time_constant: first-order filter on the desired force, s. None (the
+            default) cancels the tissue zero ``s = -beta/alpha`` of the design model, so that
+            the step response has only the designed poles and no overshoot; 0 turns it off
+            (the paper's analysis: the s = -10 design then overshoots by 2.0 %).
     """
 
     kind: str = "aob"
@@ -108,6 +112,7 @@ class ControllerConfig:
     qx: float = 1e-11
     qp: float = 1e-6
     r: float = 1e-2
+    reference_time_constant: float | None = None
 
 
 @dataclass

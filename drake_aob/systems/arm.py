@@ -75,3 +75,36 @@ def solve_tool_tip_position(
         )
         q = q + np.linalg.solve(jacobian, error)
     raise InvalidParameterError("tool tip position", target.tolist(), "within the arm's reach")
+
+
+class ArmKinematics:
+    """Tool-tip kinematics of the arm on a private scratch context (float or AutoDiffXd).
+
+    Args:
+        plant: the finalized arm plant, of the scalar type the caller computes in.
+    """
+
+    def __init__(self, plant: MultibodyPlant) -> None:
+        self.plant = plant
+        self.context = plant.CreateDefaultContext()
+        self.frame = plant.GetFrameByName(TOOL_TIP_FRAME)
+        self.world = plant.world_frame()
+        self.origin = np.zeros(3)
+        self.num_positions = plant.num_positions()
+
+    def tool_tip(self, arm_state):
+        """``(p_WoEo_W, v_WEo_W, Jv_WEo_W)`` at ``arm_state``, loaded into the scratch context."""
+        self.plant.SetPositionsAndVelocities(self.context, arm_state)
+        jacobian = self.plant.CalcJacobianTranslationalVelocity(
+            self.context, JacobianWrtVariable.kV, self.frame, self.origin, self.world, self.world
+        )
+        p_WoEo_W = self.plant.CalcPointsPositions(
+            self.context, self.frame, self.origin, self.world
+        )[:, 0]
+        return p_WoEo_W, jacobian @ arm_state[self.num_positions :], jacobian
+
+    def bias_acceleration(self):
+        """``Jdot v`` of the tool tip at the state last loaded by :meth:`tool_tip`."""
+        return self.plant.CalcBiasTranslationalAcceleration(
+            self.context, JacobianWrtVariable.kV, self.frame, self.origin, self.world, self.world
+        )[:, 0]

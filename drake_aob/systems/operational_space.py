@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.math import inv
-from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from drake_aob.errors import InvalidParameterError, require_non_negative
-from drake_aob.systems.arm import TOOL_TIP_FRAME, joint_damping
+from drake_aob.systems.arm import ArmKinematics, joint_damping
 
 #: The z axis modes: force control takes the controller's u; position holds a height.
 AXIS_MODES = ("force", "position")
@@ -77,10 +76,7 @@ def OperationalSpaceController_(T):
             if axis_mode not in AXIS_MODES:
                 raise InvalidParameterError("axis_mode", axis_mode, f"one of {AXIS_MODES}")
             self._source_plant = plant
-            self._plant = plant if T is float else plant.ToScalarType[T]()
-            self._context = self._plant.CreateDefaultContext()
-            self._frame = self._plant.GetFrameByName(TOOL_TIP_FRAME)
-            self._world = self._plant.world_frame()
+            self._kinematics = ArmKinematics(plant if T is float else plant.ToScalarType[T]())
             self._damping = joint_damping(plant)
             self.velocity_gain = require_non_negative("kv", velocity_gain, "1/s")
             self.hold_position = np.asarray(hold_position, dtype=float)
@@ -120,19 +116,10 @@ def OperationalSpaceController_(T):
 
         def affine_law(self, arm_state, measured_force):
             """``(tau_0, b)`` with ``tau = tau_0 + b u`` at this arm state and measured force."""
-            plant, context = self._plant, self._context
-            plant.SetPositionsAndVelocities(context, arm_state)
-            nq = plant.num_positions()
-            v = arm_state[nq:]
-            zero = np.zeros(3)
-            J = plant.CalcJacobianTranslationalVelocity(
-                context, JacobianWrtVariable.kV, self._frame, zero, self._world, self._world
-            )
-            Jdot_v = plant.CalcBiasTranslationalAcceleration(
-                context, JacobianWrtVariable.kV, self._frame, zero, self._world, self._world
-            )[:, 0]
-            p = plant.CalcPointsPositions(context, self._frame, zero, self._world)[:, 0]
-            tip_velocity = J @ v
+            p, tip_velocity, J = self._kinematics.tool_tip(arm_state)
+            Jdot_v = self._kinematics.bias_acceleration()
+            plant, context = self._kinematics.plant, self._kinematics.context
+            v = arm_state[self._kinematics.num_positions :]
             error = self.hold_position - p
             a_des = self.position_gain * error - self.damping_gain * tip_velocity
             command_direction = np.zeros(3)

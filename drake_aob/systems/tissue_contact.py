@@ -1,4 +1,4 @@
-"""Contact force of a viscoelastic tissue on the tool tip."""
+"""Contact force of a viscoelastic tissue on the arm's tool tip."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ from pydrake.systems.framework import LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from drake_aob.errors import InvalidParameterError
+from drake_aob.systems.arm import ArmKinematics
 from drake_aob.tissue.contact import unilateral_contact
 from drake_aob.tissue.models import Fractional, TissueModel
 
@@ -20,24 +21,27 @@ StiffnessMap = Callable[[float, float], float]
 @TemplateSystem.define("TissueContactForce_")
 def TissueContactForce_(T):
     class Impl(LeafSystem_[T]):
-        """Contact force of a viscoelastic tissue on the tool tip, unilateral.
+        """Contact force of a viscoelastic tissue on the tool tip, unilateral, applied as J^T f.
 
         The tissue's rest surface is horizontal at height ``z_s`` (from the disturbance source);
-        the tool's penetration is ``z_s - z`` of the tool tip. The force is the tissue model's
-        (any model of :mod:`drake_aob.tissue.models`), made unilateral by
+        the penetration is ``z_s - z`` of the tool tip Eo. The force is the tissue model's (any
+        model of :mod:`drake_aob.tissue.models`), made unilateral by
         :func:`drake_aob.tissue.contact.unilateral_contact`: it never pulls, contact is lost
         when the tool leaves the tissue's free surface and regained there, where the force is
-        zero. With a stiffness map the local stiffness is ``scale(x, y)`` times the model's at
-        the tool tip's horizontal position (inhomogeneous tissue).
+        zero. It acts on the tool tip as ``F_Eo_W = [0, 0, f]`` (the tissue pushes the probe
+        up), on the arm as the generalized force ``Jv_WEo_W^T F_Eo_W``. With a stiffness map the
+        local stiffness is ``scale(x, y)`` times the model's at the tip's horizontal position
+        (inhomogeneous tissue).
 
-        Input ports:   tool_tip_state [p_WoEo_W; v_WEo_W] (m, m/s),
-                       surface_state [z_s; z_s'] (m, m/s)
-        Output ports:  contact_force f (N, >= 0), deformation of the tissue (m)
+        Input ports:   arm_state [q; v] (rad, rad/s), surface_state [z_s; z_s'] (m, m/s)
+        Output ports:  contact_force f (N, >= 0), generalized_contact_force J^T F_Eo_W (N m),
+                       tool_tip_state [p_WoEo_W; v_WEo_W] (m, m/s), deformation (m)
         State:         continuous, the model's state (KB and Maxwell: the lag force w, N); for
                        the fractional model instead one discrete group holding its
                        Grunwald-Letnikov history, updated every ``sample_period``.
 
         Args:
+            plant: the finalized arm plant (float; an AutoDiffXd copy is made for AutoDiffXd).
             model: the simulated tissue model.
             stiffness_map: optional ``scale(x, y)`` of the stiffness at the contact point.
             sample_period: history period of the fractional model, s.
@@ -45,16 +49,19 @@ def TissueContactForce_(T):
 
         def _construct(
             self,
+            plant,
             model: TissueModel,
             stiffness_map: StiffnessMap | None = None,
             sample_period: float = 1e-3,
             converter=None,
         ):
             LeafSystem_[T].__init__(self, converter=converter)
+            self._source_plant = plant
+            self._kinematics = ArmKinematics(plant if T is float else plant.ToScalarType[T]())
             self.model = model
             self.stiffness_map = stiffness_map
             self.sample_period = sample_period
-            self._tool_tip_state = self.DeclareVectorInputPort("tool_tip_state", 6)
+            self._arm_state = self.DeclareVectorInputPort("arm_state", plant.num_multibody_states())
             self._surface_state = self.DeclareVectorInputPort("surface_state", 2)
             self._fractional = isinstance(model, Fractional)
             if self._fractional:
@@ -68,18 +75,25 @@ def TissueContactForce_(T):
                 state_ticket = self.xc_ticket()
             else:
                 state_ticket = self.nothing_ticket()
-            # Force, deformation and state derivative come from one evaluation of the contact
-            # law, shared by the outputs and the integrator.
-            self._contact_law = self.DeclareCacheEntry(
-                "contact force, tissue deformation and state derivative",
-                ValueProducer(
-                    allocate=lambda: AbstractValue.Make((0.0, 0.0, [])), calc=self._calc_contact_law
-                ),
-                {self._tool_tip_state.ticket(), self._surface_state.ticket(), state_ticket},
+            # Kinematics and contact law in one evaluation per state, shared by every output and
+            # by the integrator: (p, v, J^T F, f, deformation, state derivative).
+            self._contact = self.DeclareCacheEntry(
+                "tool-tip kinematics and contact law",
+                ValueProducer(allocate=lambda: AbstractValue.Make(()), calc=self._calc_contact),
+                {self._arm_state.ticket(), self._surface_state.ticket(), state_ticket},
             )
-            depends = {self._contact_law.ticket()}
+            depends = {self._contact.ticket()}
             self.DeclareVectorOutputPort(
                 "contact_force", 1, self._calc_contact_force, prerequisites_of_calc=depends
+            )
+            self.DeclareVectorOutputPort(
+                "generalized_contact_force",
+                plant.num_velocities(),
+                self._calc_generalized_contact_force,
+                prerequisites_of_calc=depends,
+            )
+            self.DeclareVectorOutputPort(
+                "tool_tip_state", 6, self._calc_tool_tip_state, prerequisites_of_calc=depends
             )
             self.DeclareVectorOutputPort(
                 "deformation", 1, self._calc_deformation, prerequisites_of_calc=depends
@@ -87,32 +101,38 @@ def TissueContactForce_(T):
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(
-                self, other.model, other.stiffness_map, other.sample_period, converter=converter
+                self,
+                other._source_plant,
+                other.model,
+                other.stiffness_map,
+                other.sample_period,
+                converter=converter,
             )
 
-        def _penetration(self, context):
-            tool = self._tool_tip_state.Eval(context)
+        def _calc_contact(self, context, value):
+            p_WoEo_W, v_WEo_W, jacobian = self._kinematics.tool_tip(self._arm_state.Eval(context))
             surface = self._surface_state.Eval(context)
+            penetration = surface[0] - p_WoEo_W[2]
+            rate = surface[1] - v_WEo_W[2]
             scale = 1.0
             if self.stiffness_map is not None:
-                scale = self.stiffness_map(tool[0], tool[1])
-            return surface[0] - tool[2], surface[1] - tool[5], scale
-
-        def _calc_contact_law(self, context, value):
-            penetration, rate, scale = self._penetration(context)
+                scale = self.stiffness_map(p_WoEo_W[0], p_WoEo_W[1])
             if self._fractional:
                 force = self._fractional_force(context, penetration, scale)
-                value.set_value((force, penetration, []))
-                return
-            state = (
-                context.get_continuous_state_vector().CopyToVector()
-                if self.model.num_states
-                else []
+                derivative, deformation = [], penetration
+            else:
+                state = (
+                    context.get_continuous_state_vector().CopyToVector()
+                    if self.model.num_states
+                    else []
+                )
+                force, derivative, deformation = unilateral_contact(
+                    self.model, penetration, rate, state, scale
+                )
+            # J^T [0, 0, f] is the Jacobian's z row times f.
+            value.set_value(
+                (p_WoEo_W, v_WEo_W, jacobian[2] * force, force, deformation, derivative)
             )
-            force, derivative, deformation = unilateral_contact(
-                self.model, penetration, rate, state, scale
-            )
-            value.set_value((force, deformation, derivative))
 
         def _fractional_force(self, context, penetration, scale):
             if not penetration > 0.0:
@@ -122,16 +142,23 @@ def TissueContactForce_(T):
             return force if force > 0.0 else 0.0 * force
 
         def _calc_contact_force(self, context, output):
-            output.SetAtIndex(0, self._contact_law.Eval(context)[0])
+            output.SetAtIndex(0, self._contact.Eval(context)[3])
+
+        def _calc_generalized_contact_force(self, context, output):
+            output.SetFromVector(self._contact.Eval(context)[2])
+
+        def _calc_tool_tip_state(self, context, output):
+            p_WoEo_W, v_WEo_W, *_ = self._contact.Eval(context)
+            output.SetFromVector(np.concatenate([p_WoEo_W, v_WEo_W]))
 
         def _calc_deformation(self, context, output):
-            output.SetAtIndex(0, self._contact_law.Eval(context)[1])
+            output.SetAtIndex(0, self._contact.Eval(context)[4])
 
         def DoCalcTimeDerivatives(self, context, derivatives):
-            derivatives.get_mutable_vector().SetFromVector(self._contact_law.Eval(context)[2])
+            derivatives.get_mutable_vector().SetFromVector(self._contact.Eval(context)[5])
 
         def _update_history(self, context, discrete_state):
-            penetration, _, _ = self._penetration(context)
+            penetration = self._contact.Eval(context)[4]
             old = context.get_discrete_state_vector().CopyToVector()
             history = np.empty_like(old)
             history[2:] = old[1:-1]

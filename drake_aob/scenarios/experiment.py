@@ -1,0 +1,191 @@
+"""Running a scenario and measuring it the way the paper does (Section 5).
+
+Metrics
+-------
+Force errors are ``f - f_desired`` on the *true* contact force (and, in the ``*_measured`` keys, on
+the sensor's measurement), over the window ``t >= metrics_start``: the initial approach from zero
+force to the desired force lies before it (5 s in the moving presets, 3 s in the static one, about
+15 and 25 rise times). In that window:
+
+* ``force_error_p2p_N`` (peak to peak), ``force_error_rms_N``, ``steady_state_error_N`` (mean);
+* ``compensation_ratio = 1 - p2p(controlled) / p2p(uncontrolled)``, where the uncontrolled run is
+  the same scenario with the robot holding the depth that gives the desired force on the
+  unmoving tissue (``force_error_p2p_N_uncontrolled``); null for a static scenario, and null
+  when the run itself is uncontrolled;
+* over the whole run: ``max_force_N`` and ``overshoot_pct``, the peak above the desired force in
+  per cent of it.
+"""
+
+from __future__ import annotations
+
+import copy
+import gc
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+
+from drake_aob.errors import DrakeAobError
+from drake_aob.numerics import single_threaded_blas
+from drake_aob.scenarios.builder import ClosedLoop, build_closed_loop
+from drake_aob.scenarios.scenario import Scenario
+
+
+class SimulationError(DrakeAobError):
+    """A simulation produced non-finite values or failed."""
+
+
+@dataclass
+class SimulationRun:
+    """Logged signals of one simulation.
+
+    Attributes:
+        scenario: the scenario simulated.
+        signals: name -> (sample times, data of shape (size, samples)).
+        wall_time: seconds spent in ``AdvanceTo``.
+        loop: the closed loop that ran.
+    """
+
+    scenario: Scenario
+    signals: dict[str, tuple[np.ndarray, np.ndarray]]
+    wall_time: float
+    loop: ClosedLoop = field(repr=False)
+
+    @property
+    def realtime_factor(self) -> float:
+        """Simulated time per wall-clock time."""
+        return self.scenario.duration / self.wall_time if self.wall_time > 0 else math.inf
+
+    def signal(self, name: str, row: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """``(times, values)`` of one row of a logged signal."""
+        times, data = self.signals[name]
+        return times, data[row]
+
+
+def simulate(scenario: Scenario, *, meshcat: Any = None) -> SimulationRun:
+    """Build and run ``scenario``; raise :class:`SimulationError` on non-finite results."""
+    loop = build_closed_loop(scenario, meshcat=meshcat)
+    context = loop.create_context()
+    simulator = Simulator(loop.diagram, context)
+    ApplySimulatorConfig(scenario.simulator, simulator)
+    if meshcat is not None:
+        simulator.set_target_realtime_rate(1.0)
+    simulator.Initialize()
+    # The callbacks allocate many small short-lived arrays and hold no reference cycles: the
+    # cyclic collector only costs time (about 5 % of a run) while the simulator runs.
+    collecting = gc.isenabled()
+    gc.disable()
+    start = time.perf_counter()
+    try:
+        with single_threaded_blas():
+            simulator.AdvanceTo(scenario.duration)
+    except RuntimeError as error:
+        raise SimulationError(f"the simulation failed: {' '.join(str(error).split())}") from None
+    finally:
+        wall_time = time.perf_counter() - start
+        if collecting:
+            gc.enable()
+    signals = {}
+    for name, logger in loop.loggers.items():
+        log = logger.FindLog(context)
+        data = log.data()
+        if not np.all(np.isfinite(data)):
+            first = int(np.flatnonzero(~np.all(np.isfinite(data), axis=0))[0])
+            raise SimulationError(
+                f"signal {name} became non-finite at t = {log.sample_times()[first]:.4f} s"
+            )
+        signals[name] = (log.sample_times().copy(), data.copy())
+    return SimulationRun(scenario, signals, wall_time, loop)
+
+
+def uncontrolled(scenario: Scenario) -> Scenario:
+    """The same scenario with the robot holding its position: the paper's reference."""
+    reference = copy.deepcopy(scenario)
+    reference.controller.kind = "off"
+    reference.estimator.enabled = False
+    return reference
+
+
+def _window(run: SimulationRun, name: str) -> tuple[np.ndarray, np.ndarray]:
+    times, values = run.signal(name)
+    keep = times >= run.scenario.metrics_start - 1e-9
+    return times[keep], values[keep]
+
+
+def force_error_statistics(run: SimulationRun, name: str) -> dict[str, float]:
+    """Peak-to-peak, RMS and mean of ``force - desired`` in the metrics window."""
+    _, force = _window(run, name)
+    if force.size == 0:
+        raise SimulationError(f"no samples after metrics_start = {run.scenario.metrics_start} s")
+    error = force - run.scenario.controller.desired_force
+    return {
+        "p2p": float(np.ptp(error)),
+        "rms": float(np.sqrt(np.mean(error**2))),
+        "mean": float(np.mean(error)),
+    }
+
+
+def compute_metrics(run: SimulationRun, reference: SimulationRun | None) -> dict[str, Any]:
+    """The metrics of the module docstring, as a JSON-ready dict."""
+    scenario = run.scenario
+    desired = scenario.controller.desired_force
+    controlled = scenario.controller.kind != "off"
+    true_error = force_error_statistics(run, "contact_force")
+    measured_error = force_error_statistics(run, "measured_force")
+    _, force = run.signal("contact_force")
+    metrics: dict[str, Any] = {
+        "scenario": scenario.name,
+        "controller": scenario.controller.kind,
+        "desired_force_N": desired,
+        "compensation_ratio": None,
+        "force_error_p2p_N": true_error["p2p"],
+        "force_error_p2p_N_uncontrolled": None,
+        "force_error_rms_N": true_error["rms"],
+        "steady_state_error_N": true_error["mean"],
+        "force_error_p2p_N_measured": measured_error["p2p"],
+        "force_error_p2p_N_measured_uncontrolled": None,
+        "force_error_rms_N_measured": measured_error["rms"],
+        "steady_state_error_N_measured": measured_error["mean"],
+        "max_force_N": float(force.max()),
+        "overshoot_pct": max(0.0, 100.0 * (float(force.max()) - desired) / desired),
+        "beta_estimate_final": None,
+        "realtime_factor": run.realtime_factor,
+        "duration_s": scenario.duration,
+        "metrics_start_s": scenario.metrics_start,
+        "seed": scenario.seed,
+        "noise_std_N": scenario.sensor.noise_std,
+    }
+    if "stiffness_estimate" in run.signals:
+        metrics["beta_estimate_final"] = float(run.signal("stiffness_estimate")[1][-1])
+    if reference is not None:
+        reference_true = force_error_statistics(reference, "contact_force")
+        reference_measured = force_error_statistics(reference, "measured_force")
+        metrics["force_error_p2p_N_uncontrolled"] = reference_true["p2p"]
+        metrics["force_error_p2p_N_measured_uncontrolled"] = reference_measured["p2p"]
+        if controlled and reference_true["p2p"] > 0.0:
+            metrics["compensation_ratio"] = 1.0 - true_error["p2p"] / reference_true["p2p"]
+            metrics["compensation_ratio_measured"] = (
+                1.0 - measured_error["p2p"] / reference_measured["p2p"]
+            )
+    return metrics
+
+
+@dataclass
+class ExperimentResult:
+    """A scenario's run, its uncontrolled reference (moving tissue only) and their metrics."""
+
+    run: SimulationRun
+    reference: SimulationRun | None
+    metrics: dict[str, Any]
+
+
+def run_experiment(scenario: Scenario, *, meshcat: Any = None) -> ExperimentResult:
+    """Simulate ``scenario`` and, for moving tissue, its uncontrolled reference; measure both."""
+    run = simulate(scenario, meshcat=meshcat)
+    reference = None
+    if scenario.motion.kind != "static":
+        reference = run if scenario.controller.kind == "off" else simulate(uncontrolled(scenario))
+    return ExperimentResult(run, reference, compute_metrics(run, reference))
