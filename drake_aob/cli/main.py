@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 
@@ -19,6 +20,8 @@ COMMANDS = {
     "identify": ("identify", "fit the six tissue models to relaxation-test CSV files"),
     "design": ("design", "pole placement and Active Observer design with its margins"),
     "margins": ("margins", "phase and gain margins under tissue-parameter mismatch"),
+    "simulate": ("simulate", "run a closed-loop experiment in Drake"),
+    "diagram": ("diagram", "print (and render) the Drake diagram"),
 }
 
 
@@ -53,6 +56,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except DrakeAobError as error:
         print(f"drake-aob {arguments.command}: error: {error}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # The reader (e.g. `| head`) closed the pipe: stop quietly, as Unix tools do.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":

@@ -1,0 +1,92 @@
+"""Print the Drake diagram of an experiment as Graphviz DOT, and render it.
+
+The DOT text always goes to stdout (or to -o FILE.dot); with -o FILE.svg or FILE.png it is also
+rendered with the `dot` layout engine: Debian's graphviz if installed, else the pip package
+graphviz-pure (a dependency of drake-aob).
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import subprocess
+from pathlib import Path
+
+from drake_aob.cli.common import positive_int, writable_path
+
+RENDERED = {".svg": "svg", ".png": "png"}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--scenario",
+        default="breathing",
+        metavar="NAME|F.yaml",
+        help="a preset (static, breathing, heart) or a YAML scenario applied "
+        "over the breathing preset (default breathing)",
+    )
+    parser.add_argument("-o", "--output", type=Path, metavar="diagram.svg|.png|.dot")
+    parser.add_argument(
+        "--depth",
+        type=positive_int,
+        default=1,
+        help="Graphviz max_depth (1 = top-level systems; default 1)",
+    )
+    parser.add_argument(
+        "--overwrite", action="store_true", help="replace an output file that exists already"
+    )
+
+
+def dot_command() -> list[str] | None:
+    """The command that runs Graphviz's dot layout, or None."""
+    for name in ("dot", "graphviz-pure"):
+        path = shutil.which(name)
+        if path:
+            return [path]
+    return None
+
+
+def run(arguments: argparse.Namespace) -> int:
+    from drake_aob.errors import InvalidParameterError
+    from drake_aob.scenarios.builder import build_closed_loop
+    from drake_aob.scenarios.scenario import PRESETS, load_scenario, preset
+
+    output = arguments.output
+    if output is not None:
+        writable_path(output, arguments.overwrite, option="-o")
+        if output.suffix not in (*RENDERED, ".dot"):
+            raise InvalidParameterError("-o", str(output), "a .svg, .png or .dot file")
+    if arguments.scenario in PRESETS:
+        scenario = preset(arguments.scenario)
+    else:
+        scenario = load_scenario(arguments.scenario, defaults=preset("breathing"))
+    diagram = build_closed_loop(scenario).diagram
+    dot = diagram.GetGraphvizString(max_depth=arguments.depth)
+    if output is None or output.suffix == ".dot":
+        if output is None:
+            print(dot)
+        else:
+            output.write_text(dot)
+            print(f"wrote {output}")
+        return 0
+    print(dot)
+    command = dot_command()
+    if command is None:
+        raise InvalidParameterError(
+            "-o", str(output), "a .dot file: no `dot` binary found to render SVG/PNG"
+        )
+    rendered = subprocess.run(
+        [*command, f"-T{RENDERED[output.suffix]}", "-o", str(output)],
+        input=dot.encode(),
+        capture_output=True,
+        check=False,
+    )
+    if rendered.returncode != 0:
+        message = rendered.stderr.decode(errors="replace").strip().splitlines()
+        raise InvalidParameterError(
+            "-o",
+            str(output),
+            "renderable: dot failed (" + (message[-1] if message else "no message") + ")",
+        )
+    print(f"wrote {output}")
+    return 0

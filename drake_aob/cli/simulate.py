@@ -1,0 +1,142 @@
+"""Run a closed-loop experiment in Drake: the paper's static, breathing or heart experiment.
+
+Prints the metrics (force errors on the true contact force after the initial approach; the
+compensation ratio against the same run with the robot holding its position). The scenario is a
+preset, optionally overridden by a YAML file (--scenario) and by the flags below.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from drake_aob.cli.common import add_output_arguments, finite_float, writable_path
+
+PRINTED = [
+    ("compensation_ratio", "compensation ratio", "{:.1%}"),
+    ("force_error_p2p_N", "force error p2p (controlled)", "{:.4f} N"),
+    ("force_error_p2p_N_uncontrolled", "force error p2p (uncontrolled)", "{:.4f} N"),
+    ("force_error_rms_N", "force error RMS", "{:.4f} N"),
+    ("steady_state_error_N", "mean force error", "{:+.5f} N"),
+    ("force_error_p2p_N_measured", "measured-force error p2p", "{:.4f} N"),
+    ("max_force_N", "maximum force", "{:.4f} N"),
+    ("overshoot_pct", "overshoot", "{:.2f} %"),
+    ("beta_estimate_final", "final beta estimate", "{:.2f} N/m"),
+    ("realtime_factor", "real-time factor", "{:.1f}x"),
+]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("experiment", choices=("static", "breathing", "heart"))
+    parser.add_argument(
+        "--scenario",
+        type=Path,
+        metavar="F.yaml",
+        help="YAML overrides of the preset (see drake_aob/scenarios/scenario.py)",
+    )
+    parser.add_argument(
+        "--motion-file",
+        type=Path,
+        metavar="F.csv",
+        help="play back a recorded surface motion (t in s; z in m or z_mm in mm)",
+    )
+    parser.add_argument("--duration", type=finite_float, metavar="S", help="simulated time, s")
+    parser.add_argument("--seed", type=int, help="sensor-noise seed")
+    parser.add_argument(
+        "--noise-std",
+        type=finite_float,
+        metavar="N",
+        help="force-sensor noise standard deviation, N",
+    )
+    parser.add_argument(
+        "--controller", choices=("aob", "off"), help="the AOB, or off (robot holds its position)"
+    )
+    parser.add_argument(
+        "--estimate-beta",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="on-line beta estimation and re-design (default: on for static)",
+    )
+    parser.add_argument(
+        "--meshcat",
+        action="store_true",
+        help="visualise in Meshcat (runs in real time; prints the URL)",
+    )
+    add_output_arguments(parser)
+
+
+def scenario_from_arguments(arguments: argparse.Namespace):
+    """The preset with the YAML file and the flags applied."""
+    from drake_aob.errors import InvalidParameterError
+    from drake_aob.scenarios.scenario import load_scenario, preset
+
+    scenario = preset(arguments.experiment)
+    if arguments.scenario is not None:
+        scenario = load_scenario(arguments.scenario, defaults=scenario)
+    if arguments.motion_file is not None:
+        if not arguments.motion_file.exists():
+            raise InvalidParameterError(
+                "--motion-file", str(arguments.motion_file), "an existing CSV file"
+            )
+        scenario.motion.kind = "recorded"
+        scenario.motion.file = str(arguments.motion_file)
+    if arguments.duration is not None:
+        if not arguments.duration > scenario.metrics_start:
+            raise InvalidParameterError(
+                "--duration", arguments.duration, f"> metrics_start = {scenario.metrics_start:g} s"
+            )
+        scenario.duration = arguments.duration
+    if arguments.seed is not None:
+        scenario.seed = arguments.seed
+    if arguments.noise_std is not None:
+        if arguments.noise_std < 0.0:
+            raise InvalidParameterError("--noise-std", arguments.noise_std, ">= 0 N")
+        scenario.sensor.noise_std = arguments.noise_std
+    if arguments.controller is not None:
+        scenario.controller.kind = arguments.controller
+    if arguments.estimate_beta is not None:
+        scenario.estimator.enabled = arguments.estimate_beta
+    if scenario.controller.kind == "off":
+        scenario.estimator.enabled = False
+    return scenario
+
+
+def format_metrics(metrics: dict[str, Any]) -> str:
+    lines = [
+        f"{metrics['scenario']} experiment, controller {metrics['controller']}, "
+        f"{metrics['duration_s']:g} s simulated, errors after t = "
+        f"{metrics['metrics_start_s']:g} s, seed {metrics['seed']}, sensor noise "
+        f"{metrics['noise_std_N']:g} N"
+    ]
+    for key, label, pattern in PRINTED:
+        value = metrics.get(key)
+        if value is not None:
+            lines.append(f"  {label:<32} {pattern.format(value)}")
+    return "\n".join(lines)
+
+
+def run(arguments: argparse.Namespace) -> int:
+    from drake_aob.cli.common import print_json
+    from drake_aob.scenarios.experiment import run_experiment
+
+    plot_path = writable_path(arguments.plot, arguments.overwrite) if arguments.plot else None
+    scenario = scenario_from_arguments(arguments)
+    meshcat = None
+    if arguments.meshcat:
+        from pydrake.geometry import StartMeshcat
+
+        meshcat = StartMeshcat()
+        print(f"Meshcat: {meshcat.web_url()}")
+    result = run_experiment(scenario, meshcat=meshcat)
+    if arguments.json:
+        print_json(result.metrics)
+    else:
+        print(format_metrics(result.metrics))
+    if plot_path is not None:
+        from drake_aob.plots.experiments import plot_experiment
+
+        plot_experiment(result, plot_path)
+        if not arguments.json:
+            print(f"wrote {plot_path}")
+    return 0

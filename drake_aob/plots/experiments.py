@@ -1,0 +1,93 @@
+"""Experiment figures: the counterparts of the paper's Figs. 10-11 (static) and 13-16 (moving)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from drake_aob.plots import new_figure, save_figure
+from drake_aob.scenarios.experiment import ExperimentResult
+
+
+def plot_experiment(result: ExperimentResult, path: Path) -> Path:
+    """Static: force (measured, estimated, desired) and beta; moving: force with and without
+    control, control input and active state."""
+    if result.reference is None:
+        return _plot_static(result, path)
+    return _plot_moving(result, path)
+
+
+def _plot_static(result: ExperimentResult, path: Path) -> Path:
+    run = result.run
+    has_estimate = "stiffness_estimate" in run.signals
+    figure, axes = new_figure(2 if has_estimate else 1, 1, width=8.0, height=3.0)
+    axis = axes[0][0]
+    time, measured = run.signal("measured_force")
+    axis.plot(time, measured, color="0.6", lw=0.6, label="measured")
+    axis.plot(*run.signal("contact_force"), color="k", lw=1.2, label="true contact force")
+    if "state_estimate" in run.signals:
+        axis.plot(*run.signal("state_estimate"), color="C0", lw=1.0, label="AOB estimate")
+    desired = run.scenario.controller.desired_force
+    axis.axhline(desired, color="C3", ls="--", lw=1.0, label="desired")
+    axis.set(
+        xlabel="time (s)",
+        ylabel="force (N)",
+        title=f"static tissue: overshoot {result.metrics['overshoot_pct']:.2f} %, "
+        f"steady-state error {1e3 * result.metrics['steady_state_error_N']:.2f} mN "
+        "(Fig. 10)",
+    )
+    axis.legend(fontsize=8)
+    if has_estimate:
+        axis = axes[1][0]
+        estimate_time, estimate = run.signal("stiffness_estimate")
+        _, variance = run.signal("stiffness_variance")
+        axis.plot(estimate_time, estimate, color="C0", label="beta estimate")
+        std = np.sqrt(np.maximum(variance, 0.0))
+        axis.fill_between(
+            estimate_time, estimate - std, estimate + std, color="C0", alpha=0.2, label="+- 1 std"
+        )
+        truth = run.loop.tissue_model.parameters().get("beta")
+        if truth is not None:
+            axis.axhline(truth, color="k", ls=":", lw=1.0, label="simulated tissue beta")
+        lower, upper = (
+            np.percentile(estimate[estimate_time > 0.5], [1, 99])
+            if estimate.size > 60
+            else (estimate.min(), estimate.max())
+        )
+        margin = max(0.1 * abs(upper - lower), 0.05 * abs(upper))
+        axis.set_ylim(lower - margin, upper + margin)
+        axis.set(xlabel="time (s)", ylabel="beta (N/m)", title="on-line stiffness (Fig. 11)")
+        axis.legend(fontsize=8)
+    for row in axes:
+        row[0].grid(alpha=0.3)
+    return save_figure(figure, path)
+
+
+def _plot_moving(result: ExperimentResult, path: Path) -> Path:
+    run, reference, metrics = result.run, result.reference, result.metrics
+    figure, axes = new_figure(3, 1, width=8.0, height=2.6, sharex=True)
+    axis = axes[0][0]
+    axis.plot(*reference.signal("contact_force"), color="C3", lw=1.0, label="no force control")
+    axis.plot(*run.signal("contact_force"), color="k", lw=1.0, label="force control")
+    axis.axhline(run.scenario.controller.desired_force, color="0.5", ls="--", lw=0.8)
+    axis.axvline(run.scenario.metrics_start, color="0.7", ls=":", lw=0.8)
+    ratio = metrics["compensation_ratio"]
+    title = f"{run.scenario.name}: true contact force"
+    if ratio is not None:
+        title += f", compensation ratio {100 * ratio:.1f} % (Fig. 13/15)"
+    axis.set(ylabel="force (N)", title=title)
+    axis.legend(fontsize=8, loc="upper right")
+    if "control" in run.signals:
+        axes[1][0].plot(*run.signal("control"), color="C0", lw=1.0)
+        axes[1][0].set(ylabel="u (m/s^2)", title="control input (Fig. 14/16)")
+        axes[2][0].plot(*run.signal("active_state"), color="C1", lw=1.0)
+        axes[2][0].set(ylabel="p_hat (m/s^2)", title="active state")
+    time, surface = run.signal("surface_state")
+    twin = axes[2][0].twinx()
+    twin.plot(time, 1e3 * (surface - surface[0]), color="0.6", lw=0.8)
+    twin.set_ylabel("surface motion (mm)", color="0.5")
+    axes[2][0].set_xlabel("time (s)")
+    for row in axes:
+        row[0].grid(alpha=0.3)
+    return save_figure(figure, path)
