@@ -18,8 +18,6 @@ A YAML file overrides any field of a preset (``drake-aob simulate breathing --sc
     tissue: {parameters: {alpha: 5.0, beta: 350.0, gamma: 0.02}}
 """
 
-from __future__ import annotations
-
 import copy
 from dataclasses import dataclass, field
 from pathlib import Path

@@ -1,0 +1,136 @@
+"""`drake-aob simulate` and `drake-aob diagram`: output contracts and bad input."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from drake_aob.cli.main import main
+
+KEYS = {
+    "compensation_ratio",
+    "force_error_p2p_N",
+    "force_error_p2p_N_uncontrolled",
+    "force_error_rms_N",
+    "max_force_N",
+    "overshoot_pct",
+    "steady_state_error_N",
+    "beta_estimate_final",
+    "realtime_factor",
+    "duration_s",
+    "force_error_p2p_N_measured",
+    "force_error_rms_N_measured",
+    "steady_state_error_N_measured",
+}
+
+
+def run_cli(capsys, *argv: str) -> tuple[int, str, str]:
+    try:
+        code = main(list(argv))
+    except SystemExit as exit_:
+        code = exit_.code
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def short_scenario(tmp_path, duration: float = 4.0, metrics_start: float = 2.0) -> str:
+    path = tmp_path / "short.yaml"
+    path.write_text(f"duration: {duration}\nmetrics_start: {metrics_start}\n")
+    return str(path)
+
+
+def test_simulate_breathing_json_contract_and_plot(capsys, tmp_path):
+    plot = tmp_path / "breathing.png"
+    code, out, _ = run_cli(
+        capsys,
+        "simulate",
+        "breathing",
+        "--scenario",
+        short_scenario(tmp_path),
+        "--seed",
+        "2",
+        "--json",
+        "--plot",
+        str(plot),
+    )
+    assert code == 0
+    metrics = json.loads(out)
+    assert set(metrics) >= KEYS
+    assert 0.0 < metrics["compensation_ratio"] < 1.0
+    assert metrics["beta_estimate_final"] is None
+    assert metrics["duration_s"] == 4.0 and metrics["seed"] == 2
+    assert plot.read_bytes().startswith(b"\x89PNG")
+
+
+def test_simulate_static_reports_beta_and_no_compensation_ratio(capsys, tmp_path):
+    code, out, _ = run_cli(capsys, "simulate", "static", "--duration", "4", "--json")
+    metrics = json.loads(out)
+    assert code == 0 and metrics["compensation_ratio"] is None
+    assert metrics["beta_estimate_final"] == pytest.approx(200.0, rel=0.05)
+    code, out, _ = run_cli(
+        capsys, "simulate", "static", "--duration", "4", "--json", "--no-estimate-beta"
+    )
+    assert json.loads(out)["beta_estimate_final"] is None
+
+
+def test_simulate_text_output_and_controller_off(capsys, tmp_path):
+    code, out, _ = run_cli(
+        capsys,
+        "simulate",
+        "heart",
+        "--scenario",
+        short_scenario(tmp_path),
+        "--controller",
+        "off",
+        "--noise-std",
+        "0",
+    )
+    assert code == 0
+    assert "controller off" in out and "compensation ratio" not in out
+    assert "force error p2p (uncontrolled)" in out
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["breathing", "--motion-file", "/nonexistent.csv"], "--motion-file"),
+        (["breathing", "--noise-std", "-1"], "--noise-std"),
+        (["breathing", "--duration", "2"], "--duration"),
+        (["breathing", "--duration", "nan"], "not a finite number"),
+        (["breathing", "--scenario", "/nonexistent.yaml"], "cannot be read"),
+        (["walking"], "invalid choice"),
+    ],
+)
+def test_bad_simulate_input_is_one_line_and_exit_code_2(capsys, argv, message):
+    code, out, err = run_cli(capsys, "simulate", *argv)
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and message in err
+
+
+def test_bad_motion_file_names_the_line(capsys, tmp_path):
+    path = tmp_path / "motion.csv"
+    path.write_text("t,z\n0.0,0.0\n0.1,nan\n")
+    code, _, err = run_cli(capsys, "simulate", "heart", "--motion-file", str(path))
+    assert code == 2 and "line 3" in err and "not finite" in err
+
+
+def test_diagram_prints_dot_and_renders(capsys, tmp_path):
+    code, out, _ = run_cli(capsys, "diagram", "--scenario", "static")
+    assert code == 0 and out.startswith("digraph")
+    for name in (
+        "aob_controller",
+        "tissue_contact",
+        "stiffness_estimator",
+        "force_sensor",
+        "operational_space_law",
+        "disturbance",
+    ):
+        assert name in out
+    svg = tmp_path / "diagram.svg"
+    code, out, _ = run_cli(capsys, "diagram", "-o", str(svg), "--depth", "2")
+    assert code == 0 and out.startswith("digraph") and "<svg" in svg.read_text()
+    code, _, err = run_cli(capsys, "diagram", "-o", str(svg))
+    assert code == 2 and "--overwrite" in err
+    code, _, err = run_cli(capsys, "diagram", "-o", str(tmp_path / "diagram.txt"))
+    assert code == 2 and ".svg, .png or .dot" in err

@@ -1,0 +1,173 @@
+"""Simulator-based tests of the closed loop (drake_aob.scenarios)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from drake_aob.errors import InvalidDataError, InvalidParameterError
+from drake_aob.scenarios.builder import build_closed_loop
+from drake_aob.scenarios.experiment import run_experiment, simulate
+from drake_aob.scenarios.scenario import dump_scenario, load_scenario, preset
+
+
+def short(name: str, duration: float, metrics_start: float, **changes):
+    scenario = preset(name)
+    scenario.duration = duration
+    scenario.metrics_start = metrics_start
+    for key, value in changes.items():
+        section, field = key.split("__")
+        setattr(getattr(scenario, section), field, value)
+    return scenario
+
+
+def test_static_step_has_no_overshoot_and_no_static_error():
+    metrics = run_experiment(short("static", 5.0, 3.0)).metrics
+    assert metrics["overshoot_pct"] < 2.0
+    assert abs(metrics["steady_state_error_N"]) < 0.01 * 2.0
+    assert metrics["compensation_ratio"] is None
+
+
+def test_unshaped_step_overshoots_as_the_design_predicts():
+    # The paper's s = -10 design has a 2.0 % overshoot from the tissue zero -beta/alpha.
+    scenario = short(
+        "static",
+        4.0,
+        3.0,
+        sensor__noise_std=0.0,
+        controller__reference_time_constant=0.0,
+        estimator__enabled=False,
+    )
+    run = run_experiment(scenario)
+    assert run.metrics["overshoot_pct"] == pytest.approx(
+        run.run.loop.design.metrics.overshoot_pct, abs=0.3
+    )
+
+
+def test_beta_estimate_converges_to_the_simulated_tissue_within_five_percent():
+    scenario = short("static", 5.0, 3.0)
+    scenario.tissue.parameters = {"alpha": 34.3, "beta": 240.0, "gamma": 0.024}
+    run = simulate(scenario)
+    times, beta = run.signal("stiffness_estimate")
+    assert times[-1] == pytest.approx(5.0, abs=0.011)
+    assert beta[-1] == pytest.approx(240.0, rel=0.05)
+    # The re-designed controller still holds the force.
+    _, force = run.signal("contact_force")
+    assert np.mean(force[-1000:]) == pytest.approx(2.0, abs=0.02)
+
+
+@pytest.mark.parametrize("name", ["breathing", "heart"])
+def test_moving_tissue_runs_give_a_compensation_ratio(name):
+    result = run_experiment(short(name, 8.0, 3.0))
+    metrics = result.metrics
+    assert 0.0 < metrics["compensation_ratio"] < 1.0
+    assert metrics["force_error_p2p_N_uncontrolled"] > metrics["force_error_p2p_N"] > 0.0
+    for run in (result.run, result.reference):
+        for _, data in run.signals.values():
+            assert np.all(np.isfinite(data))
+
+
+def test_breathing_compensation_beats_heart_compensation():
+    breathing = run_experiment(short("breathing", 8.0, 3.0)).metrics["compensation_ratio"]
+    heart = run_experiment(short("heart", 8.0, 3.0)).metrics["compensation_ratio"]
+    assert breathing > 0.9 > heart  # the AOB amplifies the heartbeat harmonics (2-10 Hz)
+
+
+def test_runs_are_deterministic_per_seed():
+    first = simulate(_seeded("breathing", 2.0, 3)).signal("contact_force")[1]
+    again = simulate(_seeded("breathing", 2.0, 3)).signal("contact_force")[1]
+    other = simulate(_seeded("breathing", 2.0, 4)).signal("contact_force")[1]
+    np.testing.assert_array_equal(first, again)
+    assert not np.array_equal(first, other)
+
+
+def _seeded(name: str, duration: float, seed: int):
+    scenario = short(name, duration, 1.0)
+    scenario.seed = seed
+    return scenario
+
+
+def test_contact_is_lost_and_regained_without_a_jump():
+    # Robot holding its depth (6.9 mm preload) while the surface drops by up to 12 mm.
+    scenario = short("breathing", 7.0, 1.0, controller__kind="off", motion__amplitude=0.012)
+    run = simulate(scenario)
+    _, force = run.signal("contact_force")
+    off = force == 0.0
+    assert off.any() and not off.all()
+    # The tool leaves and meets the tissue again, later: contact comes back in the run.
+    first_loss = int(np.argmax(off))
+    assert (~off[first_loss:]).any()
+    # No jump: from zero the force grows smoothly (largest one-sample change ~ beta * dz).
+    assert np.max(np.abs(np.diff(force))) < 0.02
+    assert np.all(force >= 0.0)
+
+
+def test_model_mismatch_simulates_one_model_and_designs_with_another():
+    scenario = short("breathing", 4.0, 2.0)
+    scenario.tissue.model = "hunt_crossley"
+    scenario.tissue.parameters = {"k": 1.5e3, "lambda": 200.0, "n": 1.26}
+    run = simulate(scenario)
+    assert run.loop.tissue_model.name == "hunt_crossley"
+    _, force = run.signal("contact_force")
+    assert np.mean(force[-500:]) == pytest.approx(2.0, abs=0.05)
+
+
+def test_inhomogeneous_tissue_changes_the_local_stiffness():
+    scenario = short("static", 2.0, 1.0, tissue__stiffness_gradient=100.0)
+    scenario.arm.tip_xy = [0.30, 0.0]
+    loop = build_closed_loop(scenario)
+    stiffness_map = loop.systems["tissue"].stiffness_map
+    assert stiffness_map(0.30, 0.0) == pytest.approx(1.0)
+    assert stiffness_map(0.31, 0.0) == pytest.approx(2.0)
+
+
+def test_recorded_motion_playback(tmp_path):
+    time = np.arange(0.0, 3.0, 0.004)
+    path = tmp_path / "motion.csv"
+    rows = "\n".join(f"{t:.4f},{3.0 * np.sin(2 * np.pi * 0.5 * t):.5f}" for t in time)
+    path.write_text("t,z_mm\n" + rows + "\n")
+    scenario = short(
+        "heart", 4.0, 2.0, motion__kind="recorded", motion__file=str(path), motion__lowpass_hz=5.0
+    )
+    result = run_experiment(scenario)
+    assert 0.0 < result.metrics["compensation_ratio"] < 1.0
+    _, surface = result.run.signal("surface_state")
+    assert np.ptp(surface) == pytest.approx(6e-3, rel=0.05)
+
+
+def test_yaml_scenarios_override_presets(tmp_path):
+    path = tmp_path / "scenario.yaml"
+    path.write_text(
+        "duration: 3.0\nsensor: {noise_std: 0.0}\n"
+        "tissue: {parameters: {alpha: 5.0, beta: 350.0, gamma: 0.02}}\n"
+    )
+    scenario = load_scenario(path, defaults=preset("breathing"))
+    assert scenario.duration == 3.0 and scenario.sensor.noise_std == 0.0
+    assert scenario.tissue.parameters == {"alpha": 5.0, "beta": 350.0, "gamma": 0.02}
+    assert scenario.motion.kind == "breathing"
+    text = dump_scenario(scenario)
+    assert dump_scenario(load_scenario_text(tmp_path, text)) == text
+
+
+def load_scenario_text(tmp_path, text: str):
+    path = tmp_path / "round_trip.yaml"
+    path.write_text(text)
+    return load_scenario(path)
+
+
+@pytest.mark.parametrize(
+    ("text", "error", "message"),
+    [
+        ("durration: 3.0\n", InvalidDataError, "durration"),
+        ("tissue: {model: ogden}\n", InvalidParameterError, "model"),
+        ("controller: {kind: pid}\n", InvalidParameterError, "controller.kind"),
+        ("controller: {desired_force: -1.0}\n", InvalidParameterError, "desired_force"),
+        ("motion: {kind: recorded}\n", InvalidParameterError, "motion.file"),
+        ("tissue: {parameters: {k: 1.0}}\n", InvalidParameterError, "tissue.parameters"),
+    ],
+)
+def test_bad_scenarios_are_rejected_naming_the_field(tmp_path, text, error, message):
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    with pytest.raises(error, match=message):
+        build_closed_loop(load_scenario(path, defaults=preset("breathing")))

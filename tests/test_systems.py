@@ -1,0 +1,222 @@
+"""The Drake LeafSystems: ports, state kinds, scalar conversion and their arithmetic."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydrake.autodiffutils import AutoDiffXd, ExtractValue
+from pydrake.systems.framework import DiagramBuilder
+
+from drake_aob.design.active_observer import (
+    AobController,
+    Covariances,
+    design_active_observer,
+    poles_from_specification,
+)
+from drake_aob.design.plant import ContactPlant
+from drake_aob.design.stiffness_estimation import StiffnessEstimator
+from drake_aob.motion import Breathing
+from drake_aob.systems.aob_controller import AobForceController, RedesignPolicy
+from drake_aob.systems.arm import PROBE_DOWN_CONFIGURATION, add_probe_arm
+from drake_aob.systems.disturbance import DisturbanceSource
+from drake_aob.systems.force_sensor import ForceSensor, sensor_noise
+from drake_aob.systems.operational_space import OperationalSpaceController
+from drake_aob.systems.stiffness_estimator import StiffnessEstimatorSystem
+from drake_aob.systems.tissue_contact import TissueContactForce
+from drake_aob.tissue.models import Fractional, HuntCrossley, KelvinBoltzmann
+
+PLANT = ContactPlant.from_parameters(alpha=34.3, beta=200.0, gamma=0.024)
+DESIGN = design_active_observer(
+    PLANT, poles_from_specification(PLANT, pole_s=10.0), Covariances(1e-9, 1e-5, 1e-2)
+)
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return add_probe_arm(DiagramBuilder())
+
+
+def port_sizes(system) -> tuple[dict[str, int], dict[str, int]]:
+    inputs = {
+        system.get_input_port(i).get_name(): system.get_input_port(i).size()
+        for i in range(system.num_input_ports())
+    }
+    outputs = {
+        system.get_output_port(i).get_name(): system.get_output_port(i).size()
+        for i in range(system.num_output_ports())
+    }
+    return inputs, outputs
+
+
+def arm_state(q=PROBE_DOWN_CONFIGURATION, v=(0.0, 0.0, 0.0)) -> np.ndarray:
+    return np.concatenate([q, v])
+
+
+def test_tissue_contact_ports_state_and_conversion(arm):
+    system = TissueContactForce(arm, KelvinBoltzmann(34.3, 200.0, 0.024))
+    assert port_sizes(system) == (
+        {"arm_state": 6, "surface_state": 2},
+        {"contact_force": 1, "generalized_contact_force": 3, "tool_tip_state": 6, "deformation": 1},
+    )
+    assert system.num_continuous_states() == 1
+    assert system.num_discrete_state_groups() == 0
+    converted = system.ToAutoDiffXd()
+    assert converted.num_continuous_states() == 1
+
+
+def test_tissue_contact_force_and_generalized_force(arm):
+    system = TissueContactForce(arm, HuntCrossley(k=1000.0, lam=0.0))
+    context = system.CreateDefaultContext()
+    system.GetInputPort("arm_state").FixValue(context, arm_state())
+    system.GetInputPort("surface_state").FixValue(context, [0.05 + 0.004, 0.0])
+    tip = system.GetOutputPort("tool_tip_state").Eval(context)
+    np.testing.assert_allclose(tip[:3], [0.30, 0.0, 0.05], atol=1e-12)
+    force = system.GetOutputPort("contact_force").Eval(context)[0]
+    assert force == pytest.approx(1000.0 * 0.004**1.26)
+    # J^T [0, 0, f]: only the joints that move the tip vertically feel the force.
+    generalized = system.GetOutputPort("generalized_contact_force").Eval(context)
+    np.testing.assert_allclose(generalized, [0.0, -0.30 * force, 0.0], atol=1e-12)
+    system.GetInputPort("surface_state").FixValue(context, [0.05 - 0.004, 0.0])
+    assert system.GetOutputPort("contact_force").Eval(context)[0] == 0.0  # no pulling
+
+
+def test_tissue_contact_autodiff_matches_float(arm):
+    model = KelvinBoltzmann(34.3, 200.0, 0.024)
+    system = TissueContactForce(arm, model)
+    converted = system.ToAutoDiffXd()
+    results = []
+    for instance, wrap in ((system, float), (converted, AutoDiffXd)):
+        context = instance.CreateDefaultContext()
+        instance.GetInputPort("arm_state").FixValue(
+            context,
+            np.array(
+                [wrap(x) for x in arm_state(v=(0.0, 0.1, 0.0))],
+                dtype=object if wrap is AutoDiffXd else float,
+            ),
+        )
+        instance.GetInputPort("surface_state").FixValue(
+            context,
+            np.array([wrap(0.053), wrap(0.0)], dtype=object if wrap is AutoDiffXd else float),
+        )
+        context.SetContinuousState(
+            np.array([wrap(0.2)], dtype=object if wrap is AutoDiffXd else float)
+        )
+        derivatives = instance.EvalTimeDerivatives(context).CopyToVector()
+        force = instance.GetOutputPort("contact_force").Eval(context)
+        results.append((ExtractValue(force).ravel(), ExtractValue(derivatives).ravel()))
+    np.testing.assert_allclose(results[0][0], results[1][0])
+    np.testing.assert_allclose(results[0][1], results[1][1])
+
+
+def test_fractional_tissue_keeps_a_discrete_history(arm):
+    system = TissueContactForce(arm, Fractional(G=150.0, memory_length=0.05), sample_period=1e-3)
+    assert system.num_continuous_states() == 0
+    assert system.num_discrete_state_groups() == 1
+    assert system.CreateDefaultContext().get_discrete_state_vector().size() == 51
+
+
+def test_disturbance_source(arm):
+    system = DisturbanceSource(Breathing(amplitude=0.005, frequency=0.2), 0.04)
+    assert port_sizes(system) == ({}, {"surface_state": 2})
+    context = system.CreateDefaultContext()
+    context.SetTime(1.25)
+    np.testing.assert_allclose(
+        system.GetOutputPort("surface_state").Eval(context), [0.045, 0.0], atol=1e-12
+    )
+    assert system.ToAutoDiffXd().num_output_ports() == 1
+
+
+def test_force_sensor_noise_is_a_pure_function_of_seed_and_sample():
+    sensor = ForceSensor(noise_std=0.02, bias=0.1, sample_period=1e-3, seed=7)
+    assert port_sizes(sensor) == ({"contact_force": 1}, {"measured_force": 1})
+    context = sensor.CreateDefaultContext()
+    sensor.GetInputPort("contact_force").FixValue(context, [2.0])
+    readings = []
+    for time in (0.0, 0.0004, 0.001, 0.0029):
+        context.SetTime(time)
+        readings.append(sensor.GetOutputPort("measured_force").Eval(context)[0])
+    assert readings[0] == readings[1] == pytest.approx(2.1 + 0.02 * sensor_noise(7, 0))
+    assert readings[2] == pytest.approx(2.1 + 0.02 * sensor_noise(7, 1))
+    assert readings[3] == pytest.approx(2.1 + 0.02 * sensor_noise(7, 2))
+    assert sensor_noise(7, 1) != sensor_noise(8, 1)
+    noise = np.array([sensor_noise(3, k) for k in range(20000)])
+    assert abs(noise.mean()) < 0.03 and noise.std() == pytest.approx(1.0, rel=0.03)
+    assert sensor.ToAutoDiffXd().num_input_ports() == 1
+
+
+def test_operational_space_law_ports_state_and_decoupling(arm):
+    law = OperationalSpaceController(arm, 10.0, [0.30, 0.0, 0.05], update_period=1e-3)
+    assert port_sizes(law) == (
+        {"arm_state": 6, "force_command": 1, "measured_force": 1},
+        {"joint_torque": 3},
+    )
+    assert law.num_discrete_state_groups() == 1 and law.num_continuous_states() == 0
+    assert law.ToAutoDiffXd().num_discrete_state_groups() == 1
+    # Applying tau to the arm gives the tip acceleration a_z = -u - kv z' exactly.
+    state = arm_state(v=(0.05, -0.1, 0.2))
+    tau_0, b = law.affine_law(state, measured_force=1.5)
+    u = 0.7
+    context = arm.CreateDefaultContext()
+    arm.SetPositionsAndVelocities(context, state)
+    arm.get_actuation_input_port().FixValue(context, tau_0 + b * u)
+    generalized_force = law._kinematics.tool_tip(state)[2][2] * 1.5
+    arm.get_applied_generalized_force_input_port().FixValue(context, generalized_force)
+    accelerations = arm.EvalTimeDerivatives(context).CopyToVector()[3:]
+    _, v_tip, J = law._kinematics.tool_tip(state)
+    a_tip = J @ accelerations + law._kinematics.bias_acceleration()
+    assert a_tip[2] == pytest.approx(-u - 10.0 * v_tip[2], abs=1e-9)
+
+
+def test_continuous_law_is_the_held_law_evaluated_now(arm):
+    continuous = OperationalSpaceController(arm, 10.0, [0.30, 0.0, 0.05], update_period=None)
+    assert continuous.num_discrete_state_groups() == 0
+    context = continuous.CreateDefaultContext()
+    state = arm_state(v=(0.0, 0.1, 0.0))
+    continuous.GetInputPort("arm_state").FixValue(context, state)
+    continuous.GetInputPort("force_command").FixValue(context, [0.3])
+    continuous.GetInputPort("measured_force").FixValue(context, [1.0])
+    tau_0, b = continuous.affine_law(state, 1.0)
+    np.testing.assert_allclose(
+        continuous.GetOutputPort("joint_torque").Eval(context), tau_0 + 0.3 * b
+    )
+
+
+def test_aob_controller_ports_state_and_step():
+    system = AobForceController(DESIGN)
+    assert port_sizes(system) == (
+        {"measured_force": 1, "desired_force": 1},
+        {"control": 1, "state_estimate": 3, "active_state": 1},
+    )
+    assert system.num_discrete_state_groups() == 1 and system.num_continuous_states() == 0
+    assert system.IsDifferenceEquationSystem()[0]
+    context = system.CreateDefaultContext()
+    reference = AobController(DESIGN)
+    for k, y in enumerate((0.0, 0.1, 0.3, 0.6)):
+        system.GetInputPort("measured_force").FixValue(context, [y])
+        system.GetInputPort("desired_force").FixValue(context, [2.0])
+        context.SetTime(k * 1e-3)
+        updated = system.EvalUniquePeriodicDiscreteUpdate(context)
+        context.SetDiscreteState(updated.get_vector().CopyToVector())
+        expected = reference.step(y, 2.0)
+        assert system.GetOutputPort("control").Eval(context)[0] == pytest.approx(expected)
+    converted = system.ToAutoDiffXd()
+    assert converted.IsDifferenceEquationSystem()[0]
+    with pytest.raises(ValueError, match="redesign"):
+        AobForceController(DESIGN, RedesignPolicy()).ToAutoDiffXd()
+
+
+def test_aob_redesign_input_exists_only_with_a_policy():
+    system = AobForceController(DESIGN, RedesignPolicy(period=0.05))
+    assert system.HasInputPort("stiffness_estimate")
+    assert not AobForceController(DESIGN).HasInputPort("stiffness_estimate")
+
+
+def test_stiffness_estimator_system():
+    estimator = StiffnessEstimator(alpha=34.3, gamma=0.024)
+    system = StiffnessEstimatorSystem(estimator, 200.0, 1e4, contact_height=0.05)
+    assert port_sizes(system) == (
+        {"measured_force": 1, "tool_tip_state": 6},
+        {"stiffness_estimate": 1, "stiffness_variance": 1},
+    )
+    assert system.num_discrete_state_groups() == 1
+    assert system.ToAutoDiffXd().num_discrete_state_groups() == 1
