@@ -131,7 +131,7 @@ class EstimatorConfig:
     measurement_variance: float = 4e-4
     initial_variance: float = 1e4
     redesign_period: float = 0.1
-    redesign_deadband: float = 2e-3
+    redesign_deadband: float = 0.01
 
 
 @dataclass

@@ -27,14 +27,16 @@ class RedesignPolicy:
     ``deadband`` (relative), the plant matrices, ``L``, ``N`` and the Kalman gain are recomputed
     for it with the same closed-loop poles, without a bump in ``u``.
 
-    The default, 0.1 s, is fast against the estimate (which converges over about a second and
-    then tracks stiffness that changes as slowly as a probe slides over tissue) and costs about
-    1 % of the real-time budget (one design, ~0.6 ms, per 100 samples). A 0.2 % dead band keeps
-    the force-sensor noise in the estimate from triggering re-designs that change nothing.
+    The default period, 0.1 s, is fast against the estimate (which converges within about a
+    second and then tracks stiffness that changes as slowly as a probe slides over tissue); one
+    re-design costs about 1 ms of Python (mostly the Riccati equation), so at most 1 % of real
+    time. The 1 % dead band keeps force-sensor noise in the estimate from triggering re-designs
+    that change nothing: a 1 % stiffness error moves the phase margin of the paper's designs by
+    0.13-0.22 deg and the gain margin by under 1.5 % (``drake-aob margins --case beta``).
     """
 
     period: float = 0.1
-    deadband: float = 2e-3
+    deadband: float = 0.01
 
     def __post_init__(self) -> None:
         require_positive("redesign period", self.period, "s")
@@ -119,7 +121,7 @@ def AobForceController_(T):
             n = self._n
             beta_in_use = state[n + 1]
             if T is float:
-                step = self._step_for(beta_in_use)
+                step = self._step if self._redesign_every is None else self._step_for(beta_in_use)
                 new = np.empty(n + 2)
                 new[: n + 1] = step(state[: n + 1], y, r)
             else:

@@ -14,11 +14,28 @@ from drake_aob.systems.arm import ArmKinematics, joint_damping
 AXIS_MODES = ("force", "position")
 
 
-def _solve(matrix, vector):
-    """``matrix^-1 vector`` for float (LAPACK) or AutoDiffXd (pydrake.math.inv) entries."""
-    if matrix.dtype == object:
-        return inv(matrix) @ vector
-    return np.linalg.solve(matrix, vector)
+def _inverse(matrix):
+    """Inverse of the square tool-tip Jacobian, for float or AutoDiffXd entries.
+
+    For a float 3x3 matrix the adjugate formula in plain Python floats: several times cheaper
+    than a LAPACK call from Python at this size, and this runs every control period.
+    """
+    if matrix.dtype == object or matrix.shape != (3, 3):
+        return inv(matrix)
+    (a, b, c), (d, e, f), (g, h, i) = matrix.tolist()
+    cofactors = (
+        e * i - f * h,
+        c * h - b * i,
+        b * f - c * e,
+        f * g - d * i,
+        a * i - c * g,
+        c * d - a * f,
+        d * h - e * g,
+        b * g - a * h,
+        a * e - b * d,
+    )
+    determinant = a * cofactors[0] + b * cofactors[3] + c * cofactors[6]
+    return np.array(cofactors).reshape(3, 3) / determinant
 
 
 @TemplateSystem.define("OperationalSpaceController_")
@@ -133,9 +150,8 @@ def OperationalSpaceController_(T):
                 + self._damping * v
                 - J[2] * measured_force
             )
-            # One solve for both right-hand sides: the acceleration and the command direction.
-            joint = M @ _solve(J, np.column_stack([a_des - Jdot_v, command_direction]))
-            return joint[:, 0] + bias, joint[:, 1]
+            M_Jinv = M @ _inverse(J)
+            return M_Jinv @ (a_des - Jdot_v) + bias, M_Jinv @ command_direction
 
         def _update_torque(self, context, discrete_state):
             tau_0, b = self.affine_law(

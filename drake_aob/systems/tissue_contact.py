@@ -114,6 +114,10 @@ def TissueContactForce_(T):
             surface = self._surface_state.Eval(context)
             penetration = surface[0] - p_WoEo_W[2]
             rate = surface[1] - v_WEo_W[2]
+            if T is float:
+                # Python floats: the contact law's scalar arithmetic is several times faster on
+                # them than on numpy scalars.
+                penetration, rate = float(penetration), float(rate)
             scale = 1.0
             if self.stiffness_map is not None:
                 scale = self.stiffness_map(p_WoEo_W[0], p_WoEo_W[1])
@@ -121,11 +125,8 @@ def TissueContactForce_(T):
                 force = self._fractional_force(context, penetration, scale)
                 derivative, deformation = [], penetration
             else:
-                state = (
-                    context.get_continuous_state_vector().CopyToVector()
-                    if self.model.num_states
-                    else []
-                )
+                continuous = context.get_continuous_state_vector()
+                state = [continuous.GetAtIndex(i) for i in range(self.model.num_states)]
                 force, derivative, deformation = unilateral_contact(
                     self.model, penetration, rate, state, scale
                 )
