@@ -129,16 +129,20 @@ def run(arguments: argparse.Namespace) -> int:
     return 0
 
 
-def _format_number(value: float) -> str:
-    return f"{value:.4g}"
+def _format_parameter(value: float, std: float | None) -> str:
+    """``value`` to 4 significant digits, with ``+-std`` to 2 when several files were fitted."""
+    return f"{value:.4g}" if std is None else f"{value:.4g}±{std:.2g}"
+
+
+PARAMETER_WIDTH = 64
 
 
 def format_table(report: dict[str, Any], *, several: bool) -> str:
-    """The Table 2-like text table of an identification report."""
+    """The Table 2-like text table of an identification report (units in the header note)."""
     from drake_aob.tissue.models import MODELS
 
     has_validation = any("cross_validation" in entry for entry in report["models"].values())
-    header = f"{'Model':<17} {'Parameters':<56} {'Mean error (N)':>16}"
+    header = f"{'Model':<17} {'Parameters (SI units)':<{PARAMETER_WIDTH}} {'Mean error (N)':>16}"
     if has_validation:
         header += f" {'Cross-valid. (N)':>17}"
     lines = [header, "-" * len(header)]
@@ -150,26 +154,29 @@ def format_table(report: dict[str, Any], *, several: bool) -> str:
         fixed = set(MODELS[name].fixed_fields)
         parts = []
         for key, value in entry["parameters"].items():
-            unit = entry["units"][key]
             if key in fixed:
                 parts.append(f"{key}={value:g}")
-            elif several:
-                parts.append(
-                    f"{key}={_format_number(value)}±{_format_number(entry['parameters_std'][key])}"
-                    f" {unit}"
-                )
             else:
-                parts.append(f"{key}={_format_number(value)} {unit}")
+                std = entry["parameters_std"][key] if several else None
+                parts.append(f"{key}={_format_parameter(value, std)}")
         error = f"{entry['mean_abs_error_N']:.4f}"
         if several:
             error += f" ± {entry['mean_abs_error_std_N']:.4f}"
-        line = f"{title:<17} {', '.join(parts):<56} {error:>16}"
+        line = f"{title:<17} {', '.join(parts):<{PARAMETER_WIDTH}} {error:>16}"
         if has_validation:
             validation = entry["cross_validation"]
             line += (
                 f" {validation['mean_abs_error_N']:.4f} ± {validation['mean_abs_error_std_N']:.4f}"
             )
         lines.append(line)
+    units = "; ".join(
+        f"{MODELS[name].title}: "
+        + ", ".join(
+            f"{k} {u}" for k, u in MODELS[name].units.items() if k not in MODELS[name].fixed_fields
+        )
+        for name in report["models"]
+    )
+    lines.append(f"units: {units}")
     files = report["files"]
     lines.append(
         f"({len(files)} file{'s' if len(files) > 1 else ''}; errors are the mean absolute "
