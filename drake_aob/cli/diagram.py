@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 from drake_aob.cli.common import positive_int, writable_path
@@ -38,9 +39,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def dot_command() -> list[str] | None:
-    """The command that runs Graphviz's dot layout, or None."""
+    """The command that runs Graphviz's dot layout, or None.
+
+    Looks on PATH, then beside this Python (a virtual environment's scripts are there even when
+    it is not activated).
+    """
+    scripts = str(Path(sys.executable).parent)
     for name in ("dot", "graphviz-pure"):
-        path = shutil.which(name)
+        path = shutil.which(name) or shutil.which(name, path=scripts)
         if path:
             return [path]
     return None

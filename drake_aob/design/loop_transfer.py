@@ -20,7 +20,8 @@ Margins are computed from the frequency response on a dense grid from 1e-4 rad/s
 frequency with every crossing refined by a bracketed root search: phase margin at each gain
 crossover (the smallest is reported), gain margin at each -180 deg crossing with ``|L| < 1``
 (upper, the smallest), and the lower gain margin at crossings with ``|L| > 1`` (a conditionally
-stable loop becomes unstable when the gain is *reduced* below it). ``control.stability_margins``
+stable loop becomes unstable when the gain is *reduced* below it), among the crossings where
+``1e-6 < |L| < 1e6`` (beyond, rounding decides the sign of Im L). ``control.stability_margins``
 is not used: on these systems it can silently fall back to a less accurate method (NOTES.md).
 """
 
@@ -157,8 +158,18 @@ class Margins:
     stable: bool
 
 
-def _refine(function, left: float, right: float) -> float:
-    return brentq(function, left, right, xtol=1e-13, rtol=1e-13, maxiter=200)
+#: Loop gains outside this range are not resolved near a -180 deg crossing: a double integrator
+#: makes |L| ~ 1e10 at 1e-4 rad/s, where rounding alone flips the sign of Im(L).
+RESOLVED_GAIN = (1e-6, 1e6)
+
+
+def _refine(function, left: float, right: float, left_value: float, right_value: float) -> float:
+    """Root of ``function`` in ``[left, right]``; linear interpolation of the grid values when
+    the point evaluations disagree in sign with the grid (a crossing at rounding level)."""
+    try:
+        return brentq(function, left, right, xtol=1e-13, rtol=1e-13, maxiter=200)
+    except ValueError:
+        return left + (right - left) * left_value / (left_value - right_value)
 
 
 def stability_margins(
@@ -183,7 +194,7 @@ def stability_margins(
     phase_margins, crossovers = [], []
     log_magnitude = np.log(np.abs(response))
     for k in np.flatnonzero(np.sign(log_magnitude[:-1]) != np.sign(log_magnitude[1:])):
-        w = _refine(magnitude_log, grid[k], grid[k + 1])
+        w = _refine(magnitude_log, grid[k], grid[k + 1], log_magnitude[k], log_magnitude[k + 1])
         value = loop.response_at(w)
         # 180 + phase, wrapped into (-180, 180]: it passes through 0 as the loop destabilises.
         margin = 180.0 + math.degrees(math.atan2(value.imag, value.real))
@@ -192,8 +203,11 @@ def stability_margins(
 
     upper, lower = [], []
     imag = response.imag[:-1]  # the Nyquist end point is handled below
+    magnitude = np.abs(response)
     for k in np.flatnonzero(np.sign(imag[:-1]) != np.sign(imag[1:])):
-        w = _refine(imaginary, grid[k], grid[k + 1])
+        if not RESOLVED_GAIN[0] < magnitude[k] < RESOLVED_GAIN[1]:
+            continue
+        w = _refine(imaginary, grid[k], grid[k + 1], imag[k], imag[k + 1])
         value = loop.response_at(w)
         if value.real >= 0.0:
             continue

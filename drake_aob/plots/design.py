@@ -85,3 +85,26 @@ def plot_mismatch_sweeps(sweeps: Mapping[str, Sequence[SweepPoint]], path: Path)
         axis.grid(alpha=0.3)
         axis.legend(fontsize=8)
     return save_figure(figure, path)
+
+
+def plot_bode_overlay(
+    loops: Mapping[str, DiscreteStateSpace], path: Path, title: str = "loop transfer function"
+) -> Path:
+    """Magnitude and phase of several loop gains on common axes (0.01 Hz to Nyquist)."""
+    figure, axes = new_figure(2, 1, width=7.5, height=3.0, sharex=True)
+    styles = ["-", "--", ":", "-."]
+    nyquist = 0.5 / next(iter(loops.values())).sample_period
+    frequencies = np.geomspace(1e-2, nyquist, 3000)
+    for index, (label, loop) in enumerate(loops.items()):
+        magnitude, phase = bode_axes_data(loop, frequencies)
+        style = styles[index % len(styles)]
+        axes[0][0].semilogx(frequencies, magnitude, style, label=label)
+        axes[1][0].semilogx(frequencies, phase, style, label=label)
+    axes[0][0].axhline(0.0, color="0.6", lw=0.8)
+    axes[1][0].axhline(-180.0, color="0.6", lw=0.8)
+    axes[0][0].set(ylabel="|L| (dB)", title=title)
+    axes[1][0].set(ylabel="phase (deg)", xlabel="frequency (Hz)")
+    for row in axes:
+        row[0].grid(alpha=0.3, which="both")
+        row[0].legend(fontsize=8)
+    return save_figure(figure, path)

@@ -115,7 +115,7 @@ def AobForceController_(T):
             Impl._construct(self, other.design, other.redesign, converter=converter)
 
         def _update(self, context, discrete_state):
-            state = context.get_discrete_state_vector().get_value()
+            state = context.get_discrete_state_vector().CopyToVector()
             y = self._measured_force.Eval(context)[0]
             r = self._desired_force.Eval(context)[0]
             n = self._n
@@ -165,11 +165,11 @@ def AobForceController_(T):
             output.SetAtIndex(0, context.get_discrete_state_vector().GetAtIndex(self._n))
 
         def _calc_state_estimate(self, context, output):
-            state = context.get_discrete_state_vector().get_value()
+            state = context.get_discrete_state_vector().CopyToVector()
             output.SetFromVector(state[: self.design.plant.discrete.num_states])
 
         def _calc_active_state(self, context, output):
-            state = context.get_discrete_state_vector().get_value()
+            state = context.get_discrete_state_vector().CopyToVector()
             plant_states = self.design.plant.discrete.num_states
             disturbance = state[plant_states : self._n]
             output.SetAtIndex(0, self.design.disturbance.output @ disturbance)

@@ -69,7 +69,7 @@ def StiffnessEstimatorSystem_(T):
         def _update(self, context, discrete_state):
             deformation = self.contact_height - self._tool_tip_state.Eval(context)[2]
             force = self._measured_force.Eval(context)[0]
-            state = context.get_discrete_state_vector().get_value()
+            state = context.get_discrete_state_vector().CopyToVector()
             discrete_state.set_value(self.estimator.update(state, deformation, force))
 
         def _calc_estimate(self, context, output):
