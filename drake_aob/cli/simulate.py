@@ -13,8 +13,12 @@ from typing import Any
 
 from drake_aob.cli.common import add_output_arguments, finite_float, writable_path
 
+#: Where errors are measured from with blind rate estimation (after the rates are acquired).
+ESTIMATED_RATES_METRICS_START = 10.0
+
 PRINTED = [
     ("compensation_ratio", "compensation ratio", "{:.1%}"),
+    ("compensation_ratio_paper_aob", "  ... paper's AOB, same run", "{:.1%}"),
     ("force_error_p2p_N", "force error p2p (controlled)", "{:.4f} N"),
     ("force_error_p2p_N_uncontrolled", "force error p2p (uncontrolled)", "{:.4f} N"),
     ("force_error_rms_N", "force error RMS", "{:.4f} N"),
@@ -50,7 +54,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="force-sensor noise standard deviation, N",
     )
     parser.add_argument(
-        "--controller", choices=("aob", "off"), help="the AOB, or off (robot holds its position)"
+        "--controller",
+        choices=("aob", "aob_periodic", "off"),
+        help="the paper's AOB, the periodic AOB, or off (robot holds its position)",
+    )
+    parser.add_argument(
+        "--rates",
+        choices=("known", "estimated"),
+        help="aob_periodic: rates from the ventilator and ECG, or estimated blind",
+    )
+    parser.add_argument(
+        "--heart-harmonics",
+        type=int,
+        metavar="N",
+        help="aob_periodic: heartbeat harmonics in the model (default 4)",
+    )
+    parser.add_argument(
+        "--respiration-harmonics",
+        type=int,
+        metavar="N",
+        help="aob_periodic: respiration harmonics in the model (default 2)",
     )
     parser.add_argument(
         "--estimate-beta",
@@ -95,6 +118,29 @@ def scenario_from_arguments(arguments: argparse.Namespace):
         scenario.sensor.noise_std = arguments.noise_std
     if arguments.controller is not None:
         scenario.controller.kind = arguments.controller
+    periodic = scenario.controller.periodic
+    for flag, field in (
+        ("rates", "rates"),
+        ("heart_harmonics", "heart_harmonics"),
+        ("respiration_harmonics", "respiration_harmonics"),
+    ):
+        value = getattr(arguments, flag)
+        if value is not None:
+            if scenario.controller.kind != "aob_periodic":
+                raise InvalidParameterError(
+                    f"--{flag.replace('_', '-')}", value, "used with --controller aob_periodic"
+                )
+            setattr(periodic, field, value)
+    if (
+        scenario.controller.kind == "aob_periodic"
+        and periodic.rates == "estimated"
+        and arguments.duration is None
+        and arguments.scenario is None
+    ):
+        # Blind estimation first needs a heart window and a breath of data (about 8 s): the
+        # errors are measured after it, over 20 s.
+        scenario.metrics_start = max(scenario.metrics_start, ESTIMATED_RATES_METRICS_START)
+        scenario.duration = scenario.metrics_start + 20.0
     if arguments.estimate_beta is not None:
         scenario.estimator.enabled = arguments.estimate_beta
     if scenario.controller.kind == "off":

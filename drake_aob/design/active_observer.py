@@ -73,6 +73,9 @@ class DisturbanceModel:
     transition: FloatArray
     output: FloatArray
     covariance: FloatArray
+    #: For a periodic model (:mod:`drake_aob.design.periodic`), which states oscillate at which
+    #: harmonic of which rate; None for the paper's random walk.
+    layout: Any = None
 
     @classmethod
     def random_walk(cls, active_state_covariance: float) -> DisturbanceModel:
@@ -316,14 +319,17 @@ def aob_update(
     measured_force: Any,
     reference: Any,
     kalman_gain: Any = None,
+    transition: Any = None,
 ) -> tuple[Any, Any]:
     """One AOB sample: ``(x_hat_a_k, u_k)`` from ``x_hat_a_{k-1}``, ``u_{k-1}``, ``y_k``, ``r_k``.
 
     Generic in the scalar type (float, or AutoDiffXd in an object array): only matrix products
-    with the design's float matrices. ``kalman_gain`` defaults to the steady-state gain.
+    with the design's float matrices. ``kalman_gain`` defaults to the steady-state gain and
+    ``transition`` to ``Phi_a``; the periodic AOB passes the transition of its current rates.
     """
     gain = design.kalman_gain if kalman_gain is None else kalman_gain
-    predicted = design.Phi_a @ estimate + design.Gamma_a * previous_control
+    Phi_a = design.Phi_a if transition is None else transition
+    predicted = Phi_a @ estimate + design.Gamma_a * previous_control
     corrected = predicted + gain * (measured_force - design.C_a @ predicted)
     control = design.reference_gain * reference - design.augmented_feedback @ corrected
     return corrected, control

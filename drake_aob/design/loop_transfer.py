@@ -139,7 +139,12 @@ class Margins:
     Attributes
     ----------
     phase_margin_deg : float
-        Smallest phase margin over the gain crossovers (inf if |L| never crosses 1).
+        For a stable loop, the smallest extra phase lag that destabilises it: the minimum over
+        the gain crossovers of ``(180 + phase) mod 360``. For an unstable loop, minus the
+        smallest distance of a crossover's phase from -180 deg. For one crossover both read as
+        the usual ``180 + phase``, which passes through 0 as the loop destabilises; with several
+        (the resonances of an internal model) the rule stays meaningful. inf if |L| never
+        crosses 1.
     gain_margin : float
         Upper gain margin, a linear ratio (inf if no -180 deg crossing has |L| < 1).
     lower_gain_margin : float
@@ -148,6 +153,9 @@ class Margins:
         Where the reported phase and gain margins are read (nan if none).
     stable : bool
         Closed loop (unit gain) is stable: all eigenvalues strictly inside the unit circle.
+    sensitivity_peak : float
+        ``max |S| = max 1 / |1 + L|`` on the frequency grid: the inverse of the distance from
+        the Nyquist curve to -1 (a peak of 2 guarantees GM >= 2 and PM >= 29 deg).
     """
 
     phase_margin_deg: float
@@ -156,6 +164,7 @@ class Margins:
     crossover_frequency_hz: float
     phase_crossover_frequency_hz: float
     stable: bool
+    sensitivity_peak: float = math.nan
 
 
 #: Loop gains outside this range are not resolved near a -180 deg crossing: a double integrator
@@ -196,9 +205,7 @@ def stability_margins(
     for k in np.flatnonzero(np.sign(log_magnitude[:-1]) != np.sign(log_magnitude[1:])):
         w = _refine(magnitude_log, grid[k], grid[k + 1], log_magnitude[k], log_magnitude[k + 1])
         value = loop.response_at(w)
-        # 180 + phase, wrapped into (-180, 180]: it passes through 0 as the loop destabilises.
-        margin = 180.0 + math.degrees(math.atan2(value.imag, value.real))
-        phase_margins.append(margin - 360.0 if margin > 180.0 else margin)
+        phase_margins.append(180.0 + math.degrees(math.atan2(value.imag, value.real)))
         crossovers.append(w)
 
     upper, lower = [], []
@@ -219,9 +226,17 @@ def stability_margins(
         ratio = 1.0 / abs(end)
         (upper if ratio > 1.0 else lower).append((ratio, nyquist))
 
+    stable = loop.closed_loop_spectral_radius() < 1.0
     if phase_margins:
-        index = int(np.argmin(phase_margins))
-        phase_margin, crossover = phase_margins[index], crossovers[index] / (2 * math.pi)
+        raw = np.array(phase_margins)
+        if stable:
+            candidates = np.mod(raw, 360.0)  # lag that brings each crossover to -180 deg
+        else:
+            wrapped = np.where(raw > 180.0, raw - 360.0, raw)
+            candidates = -np.abs(wrapped)
+            candidates = np.where(candidates == 0.0, -0.0, candidates)
+        index = int(np.argmin(candidates) if stable else np.argmax(candidates))
+        phase_margin, crossover = candidates[index], crossovers[index] / (2 * math.pi)
     else:
         phase_margin, crossover = math.inf, math.nan
     gain_margin, phase_crossover = min(upper) if upper else (math.inf, math.nan)
@@ -232,7 +247,8 @@ def stability_margins(
         lower_gain_margin=float(lower_margin),
         crossover_frequency_hz=float(crossover),
         phase_crossover_frequency_hz=float(phase_crossover / (2 * math.pi)),
-        stable=loop.closed_loop_spectral_radius() < 1.0,
+        stable=stable,
+        sensitivity_peak=float(np.max(1.0 / np.abs(1.0 + response))),
     )
 
 

@@ -69,7 +69,12 @@ def _plot_moving(result: ExperimentResult, path: Path) -> Path:
     figure, axes = new_figure(3, 1, width=8.0, height=2.6, sharex=True)
     axis = axes[0][0]
     axis.plot(*reference.signal("contact_force"), color="C3", lw=1.0, label="no force control")
-    axis.plot(*run.signal("contact_force"), color="k", lw=1.0, label="force control")
+    if result.paper_aob is not None:
+        axis.plot(
+            *result.paper_aob.signal("contact_force"), color="C0", lw=0.8, label="paper's AOB"
+        )
+    label = "periodic AOB" if result.paper_aob is not None else "force control"
+    axis.plot(*run.signal("contact_force"), color="k", lw=1.0, label=label)
     axis.axhline(run.scenario.controller.desired_force, color="0.5", ls="--", lw=0.8)
     axis.axvline(run.scenario.metrics_start, color="0.7", ls=":", lw=0.8)
     ratio = metrics["compensation_ratio"]
@@ -82,7 +87,9 @@ def _plot_moving(result: ExperimentResult, path: Path) -> Path:
         axes[1][0].plot(*run.signal("control"), color="C0", lw=1.0)
         axes[1][0].set(ylabel="u (m/s^2)", title="control input (Fig. 14/16)")
         axes[2][0].plot(*run.signal("active_state"), color="C1", lw=1.0)
-        axes[2][0].set(ylabel="p_hat (m/s^2)", title="active state")
+        axes[2][0].set(
+            ylabel="H_d d_hat (m/s^2)", title="active state (the disturbance estimate fed back)"
+        )
     time, surface = run.signal("surface_state")
     twin = axes[2][0].twinx()
     twin.plot(time, 1e3 * (surface - surface[0]), color="0.6", lw=0.8)

@@ -37,6 +37,7 @@ from drake_aob.design.active_observer import (
     design_active_observer,
     poles_from_specification,
 )
+from drake_aob.design.periodic import PeriodicTuning, design_periodic_aob
 from drake_aob.design.plant import ContactPlant
 from drake_aob.design.stiffness_estimation import StiffnessEstimator
 from drake_aob.errors import InvalidParameterError, require_positive
@@ -49,15 +50,19 @@ from drake_aob.motion import (
     read_motion_csv,
 )
 from drake_aob.scenarios.scenario import Scenario
-from drake_aob.systems.aob_controller import AobForceController, RedesignPolicy
+from drake_aob.systems.aob_controller import AobForceController, RedesignPolicy, RetunePolicy
 from drake_aob.systems.arm import ARM_URDF, add_probe_arm, solve_tool_tip_position
 from drake_aob.systems.disturbance import DisturbanceSource
 from drake_aob.systems.force_sensor import ForceSensor
 from drake_aob.systems.operational_space import OperationalSpaceController
+from drake_aob.systems.rates import EcgHeartRate, RateEstimatorSystem
 from drake_aob.systems.stiffness_estimator import StiffnessEstimatorSystem
 from drake_aob.systems.tissue_contact import TissueContactForce
 from drake_aob.tissue.contact import static_deformation
 from drake_aob.tissue.models import KelvinBoltzmann, TissueModel, model_class
+
+#: Controller kinds of ``controller.kind``.
+CONTROLLER_KINDS = ("aob", "aob_periodic", "off")
 
 #: Logged signals, by name: (system key, output port name, control periods between samples).
 #: The forces, which the metrics use, are logged every period; the rest, for plots, every 10.
@@ -122,14 +127,52 @@ def surface_motion(scenario: Scenario) -> SurfaceMotion:
 
 
 def controller_design(scenario: Scenario) -> ActiveObserverDesign:
-    """The AOB design of the scenario (on its design tissue, not the simulated one)."""
+    """The AOB design of the scenario (on its design tissue, not the simulated one).
+
+    For ``aob_periodic`` the oscillators start at the known rates of the motion, or at the
+    prior rates when the rates are to be estimated.
+    """
     config = scenario.controller
     tissue = KelvinBoltzmann.from_parameters(dict(config.design_tissue))
     plant = ContactPlant(tissue, config.velocity_gain, scenario.sample_period)
+    if config.kind == "aob_periodic":
+        periodic = config.periodic
+        poles = poles_from_specification(plant, rise_time=periodic.rise_time)
+        tuning = PeriodicTuning(
+            periodic.respiration_harmonics,
+            periodic.heart_harmonics,
+            periodic.oscillator_covariance_per_hz,
+        )
+        return design_periodic_aob(
+            plant,
+            initial_rates(scenario),
+            poles=poles,
+            covariances=Covariances(config.qx, periodic.qp, config.r),
+            tuning=tuning,
+        )
     poles = poles_from_specification(
         plant, rise_time=config.rise_time, pole_s=config.pole_s, pole_z=config.pole_z
     )
     return design_active_observer(plant, poles, Covariances(config.qx, config.qp, config.r))
+
+
+def known_rates(scenario: Scenario) -> dict[str, float]:
+    """The true respiration and heart rates at t = 0 (the ventilator setting and the ECG)."""
+    motion = scenario.motion
+    respiration = motion.frequency if motion.kind == "breathing" else motion.respiration_rate
+    return {"respiration": respiration, "heart": motion.heart_rate}
+
+
+def initial_rates(scenario: Scenario) -> dict[str, float]:
+    """Rates the periodic AOB starts from."""
+    periodic = scenario.controller.periodic
+    if periodic.rates == "known":
+        return known_rates(scenario)
+    if periodic.rates == "estimated":
+        return {"respiration": periodic.prior_respiration_rate, "heart": periodic.prior_heart_rate}
+    raise InvalidParameterError(
+        "controller.periodic.rates", periodic.rates, "'known' or 'estimated'"
+    )
 
 
 @dataclass
@@ -195,12 +238,14 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
     T = require_positive("sample_period", scenario.sample_period, "s")
     require_positive("duration", scenario.duration, "s")
     config = scenario.controller
-    if config.kind not in ("aob", "off"):
-        raise InvalidParameterError("controller.kind", config.kind, "'aob' or 'off'")
+    if config.kind not in CONTROLLER_KINDS:
+        raise InvalidParameterError(
+            "controller.kind", config.kind, f"one of {', '.join(CONTROLLER_KINDS)}"
+        )
     require_positive("desired_force", config.desired_force, "N")
     tissue_model = simulated_tissue(scenario)
     motion = surface_motion(scenario)
-    design = controller_design(scenario) if config.kind == "aob" else None
+    design = controller_design(scenario) if config.kind != "off" else None
     controlled = design is not None
 
     builder = DiagramBuilder()
@@ -275,9 +320,14 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
             redesign = RedesignPolicy(
                 scenario.estimator.redesign_period, scenario.estimator.redesign_deadband
             )
+        retune = None
+        if config.kind == "aob_periodic":
+            retune = RetunePolicy(config.periodic.retune_period, config.periodic.gain_tolerance)
         systems["aob"] = aob = builder.AddNamedSystem(
-            "aob_controller", AobForceController(design, redesign)
+            "aob_controller", AobForceController(design, redesign, retune)
         )
+        if retune is not None:
+            _add_rate_sources(builder, scenario, motion, aob, systems)
         connect(sensor.GetOutputPort("measured_force"), aob.GetInputPort("measured_force"))
         connect(desired.get_output_port(), aob.GetInputPort("desired_force"))
         connect(aob.GetOutputPort("control"), osc.GetInputPort("force_command"))
@@ -318,6 +368,10 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
             logger = LogVectorOutput(systems[key].GetOutputPort(port), builder, periods * T)
             logger.set_name(f"log_{name}")
             loggers[name] = logger
+    for name in ("respiration_rate", "heart_rate"):
+        if f"{name}_port" in systems:
+            loggers[name] = LogVectorOutput(systems.pop(f"{name}_port"), builder, 10 * T)
+            loggers[name].set_name(f"log_{name}")
     if meshcat is not None:
         _add_visualization(builder, meshcat, disturbance, surface, tip_xy)
     diagram = builder.Build()
@@ -325,6 +379,49 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
     return ClosedLoop(
         diagram, scenario, systems, loggers, design, tissue_model, q0, deformation, meshcat
     )
+
+
+def _add_rate_sources(builder, scenario: Scenario, motion, aob, systems) -> None:
+    """Respiration and heart rates for the periodic AOB: known (ventilator, ECG) or estimated."""
+    T = scenario.sample_period
+    if scenario.controller.periodic.rates == "known":
+        rates = known_rates(scenario)
+        respiration = builder.AddNamedSystem(
+            "ventilator", ConstantVectorSource([rates["respiration"]])
+        )
+        respiration_port = respiration.get_output_port()
+        if isinstance(motion, HeartMotion):
+            systems["heart_rate_source"] = heart = builder.AddNamedSystem(
+                "ecg", EcgHeartRate(motion, T)
+            )
+        else:
+            heart = builder.AddNamedSystem(
+                "heart_rate_setting", ConstantVectorSource([rates["heart"]])
+            )
+            systems["heart_rate_source"] = heart
+        heart_port = heart.get_output_port()
+    else:
+        prior = initial_rates(scenario)
+        systems["rate_estimator"] = estimator = builder.AddNamedSystem(
+            "rate_estimator",
+            RateEstimatorSystem(
+                aob.design.plant.discrete,
+                prior["respiration"],
+                prior["heart"],
+                heart_harmonics=max(1, scenario.controller.periodic.heart_harmonics),
+            ),
+        )
+        builder.Connect(
+            systems["sensor"].GetOutputPort("measured_force"),
+            estimator.GetInputPort("measured_force"),
+        )
+        builder.Connect(aob.GetOutputPort("control"), estimator.GetInputPort("control"))
+        respiration_port = estimator.GetOutputPort("respiration_rate")
+        heart_port = estimator.GetOutputPort("heart_rate")
+    builder.Connect(respiration_port, aob.GetInputPort("respiration_rate"))
+    builder.Connect(heart_port, aob.GetInputPort("heart_rate"))
+    systems["respiration_rate_port"] = respiration_port
+    systems["heart_rate_port"] = heart_port
 
 
 def _add_visualization(builder, meshcat, disturbance, surface: float, tip_xy) -> None:

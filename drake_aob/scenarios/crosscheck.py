@@ -154,8 +154,9 @@ def linearized_controller(
     return _without_held_states(linear.A(), linear.B()[:, 0], linear.C()[0])
 
 
-def _without_held_states(A: np.ndarray, B: np.ndarray, C: np.ndarray
-                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _without_held_states(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Drop states that only hold their value and touch nothing (the AOB's beta in use).
 
     Such a state is an eigenvalue 1 of the closed loop that no input moves and no output sees:
@@ -163,9 +164,14 @@ def _without_held_states(A: np.ndarray, B: np.ndarray, C: np.ndarray
     """
     n = A.shape[0]
     identity = np.eye(n)
-    held = [i for i in range(n)
-            if np.array_equal(A[i], identity[i]) and np.array_equal(A[:, i], identity[i])
-            and B[i] == 0.0 and C[i] == 0.0]
+    held = [
+        i
+        for i in range(n)
+        if np.array_equal(A[i], identity[i])
+        and np.array_equal(A[:, i], identity[i])
+        and B[i] == 0.0
+        and C[i] == 0.0
+    ]
     keep = [i for i in range(n) if i not in held]
     return A[np.ix_(keep, keep)], B[keep], C[keep]
 

@@ -175,17 +175,37 @@ def compute_metrics(run: SimulationRun, reference: SimulationRun | None) -> dict
 
 @dataclass
 class ExperimentResult:
-    """A scenario's run, its uncontrolled reference (moving tissue only) and their metrics."""
+    """A scenario's run, its uncontrolled reference (moving tissue only), their metrics, and for
+    the periodic AOB the same scenario under the paper's AOB."""
 
     run: SimulationRun
     reference: SimulationRun | None
     metrics: dict[str, Any]
+    paper_aob: SimulationRun | None = None
+
+
+def paper_aob(scenario: Scenario) -> Scenario:
+    """The same scenario with the paper's random-walk AOB (for comparison with ``aob_periodic``)."""
+    baseline = copy.deepcopy(scenario)
+    baseline.controller.kind = "aob"
+    return baseline
 
 
 def run_experiment(scenario: Scenario, *, meshcat: Any = None) -> ExperimentResult:
-    """Simulate ``scenario`` and, for moving tissue, its uncontrolled reference; measure both."""
+    """Simulate ``scenario`` and, for moving tissue, its uncontrolled reference; measure both.
+
+    With the periodic AOB the same scenario is also run with the paper's AOB, and its
+    compensation ratio is reported beside (``compensation_ratio_paper_aob``).
+    """
     run = simulate(scenario, meshcat=meshcat)
     reference = None
     if scenario.motion.kind != "static":
         reference = run if scenario.controller.kind == "off" else simulate(uncontrolled(scenario))
-    return ExperimentResult(run, reference, compute_metrics(run, reference))
+    metrics = compute_metrics(run, reference)
+    baseline = None
+    if scenario.controller.kind == "aob_periodic":
+        baseline = simulate(paper_aob(scenario))
+        baseline_metrics = compute_metrics(baseline, reference)
+        metrics["compensation_ratio_paper_aob"] = baseline_metrics["compensation_ratio"]
+        metrics["force_error_p2p_N_paper_aob"] = baseline_metrics["force_error_p2p_N"]
+    return ExperimentResult(run, reference, metrics, baseline)

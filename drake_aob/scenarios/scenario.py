@@ -84,11 +84,41 @@ class MotionConfig:
 
 
 @dataclass
+class PeriodicConfig:
+    """The periodic AOB (``controller.kind: aob_periodic``, :mod:`drake_aob.design.periodic`).
+
+    Attributes:
+        rates: "known" (ventilator setting and ECG R-peaks) or "estimated" (blind, from the
+            AOB's disturbance estimate).
+        respiration_harmonics, heart_harmonics: oscillators per rhythm.
+        oscillator_covariance_per_hz: q of an oscillator per Hz of its frequency.
+        rise_time: s, and qp: the base design's triple pole and random-walk covariance (qx and
+            r come from the controller section).
+        prior_respiration_rate, prior_heart_rate: Hz, the rates assumed before an estimate
+            exists (estimated rates only).
+        retune_period: s between Kalman-gain checks; gain_tolerance: relative rate change that
+            recomputes the gain.
+    """
+
+    rates: str = "known"
+    respiration_harmonics: int = 2
+    heart_harmonics: int = 4
+    oscillator_covariance_per_hz: float = 1e-8
+    rise_time: float = 0.040
+    qp: float = 1e-10
+    prior_respiration_rate: float = 0.25
+    prior_heart_rate: float = 1.0
+    retune_period: float = 0.1
+    gain_tolerance: float = 0.02
+
+
+@dataclass
 class ControllerConfig:
     """The force controller and the design model it is built on.
 
     Attributes:
-        kind: "aob" (the paper's Active Observer) or "off" (the robot holds its position).
+        kind: "aob" (the paper's Active Observer), "aob_periodic" (with harmonic oscillators
+            in its disturbance model, see ``periodic``) or "off" (the robot holds its position).
         desired_force: N.
         design_tissue: the KB parameters the design uses (off-line identification).
         velocity_gain: kv, 1/s.
@@ -111,6 +141,7 @@ class ControllerConfig:
     qp: float = 1e-6
     r: float = 1e-2
     reference_time_constant: float | None = None
+    periodic: PeriodicConfig = field(default_factory=PeriodicConfig)
 
 
 @dataclass

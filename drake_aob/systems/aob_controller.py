@@ -1,4 +1,5 @@
-"""The discrete Active Observer force controller, with optional on-line stiffness re-design."""
+"""The discrete Active Observer force controller, with on-line stiffness re-design and, for the
+periodic AOB, on-line re-tuning to the respiration and heart rates."""
 
 from __future__ import annotations
 
@@ -14,6 +15,13 @@ from drake_aob.design.active_observer import (
     AobStep,
     aob_update,
     bumpless_estimate,
+)
+from drake_aob.design.periodic import (
+    RATE_SOURCES,
+    carry_oscillators,
+    design_rates,
+    periodic_transition,
+    retuned_disturbance,
 )
 from drake_aob.errors import InvalidParameterError, require_non_negative, require_positive
 from drake_aob.tissue.models import KelvinBoltzmann
@@ -43,59 +51,112 @@ class RedesignPolicy:
         require_non_negative("redesign deadband", self.deadband)
 
 
+@dataclass(frozen=True)
+class RetunePolicy:
+    """How the periodic AOB follows the respiration and heart rates on its rate inputs.
+
+    Every sample the oscillators turn at the rates on the inputs (clipped to ``rate_limits``), and
+    on a change each phasor is carried to the new rate as the same surface displacement
+    (:func:`~drake_aob.design.periodic.carry_oscillators`): no jump in the motion the AOB
+    represents. The Kalman gain is recomputed (one Riccati equation, about 3 ms for the 16-state
+    default) when a rate has moved by more than ``gain_tolerance`` from the rates of the gain in
+    use, checked every ``period``; the 2 % default keeps heart-rate variability from recomputing
+    it. A change of more than ``boost_threshold`` (an arrhythmia, an estimate catching up) also
+    multiplies the oscillators' covariance by ``boost_factor`` for ``boost_duration`` seconds, so
+    that the AOB re-learns the motion's phases quickly: 20x keeps PM 38 deg and GM 6.7 on the
+    nominal tissue for the default tuning (``examples/periodic_aob.py`` prints the margins).
+    """
+
+    period: float = 0.1
+    gain_tolerance: float = 0.02
+    rate_limits: tuple[tuple[float, float], ...] = ((0.05, 1.0), (0.5, 4.0))
+    boost_threshold: float = 0.05
+    boost_factor: float = 20.0
+    boost_duration: float = 1.5
+
+    def __post_init__(self) -> None:
+        require_positive("retune period", self.period, "s")
+        require_non_negative("retune gain_tolerance", self.gain_tolerance)
+        require_positive("retune boost_factor", self.boost_factor)
+        require_non_negative("retune boost_duration", self.boost_duration, "s")
+
+
 @TemplateSystem.define("AobForceController_")
 def AobForceController_(T):
     class Impl(LeafSystem_[T]):
         """Active Observer force controller (paper Section 4), a 1 ms discrete system.
 
         Its periodic update runs one sample of the design module's AOB
-        (:class:`~drake_aob.design.active_observer.AobStep`; for AutoDiffXd the same arithmetic,
+        (:class:`~drake_aob.design.active_observer.AobStep`; for AutoDiffXd and for a periodic
+        AOB following changing rates the same arithmetic,
         :func:`~drake_aob.design.active_observer.aob_update`) on the state ``[x_hat_a; u]`` and
         holds ``u`` until the next sample. With a re-design policy it also reads a stiffness
         estimate and re-designs for it (:class:`RedesignPolicy`), shifting the active state so
-        that ``u`` does not jump.
+        that ``u`` does not jump. A periodic design (:mod:`drake_aob.design.periodic`) with a
+        :class:`RetunePolicy` reads the respiration and heart rates and turns its oscillators at
+        them.
 
         Input ports:   measured_force y (N), desired_force r (N),
-                       stiffness_estimate beta (N/m; only with a re-design policy)
+                       stiffness_estimate beta (N/m; only with a re-design policy),
+                       respiration_rate, heart_rate (Hz; only with a re-tune policy)
         Output ports:  control u (m/s^2), state_estimate x_hat (OCF states),
                        active_state H_d d_hat (m/s^2, the input-equivalent disturbance estimate)
-        State:         one discrete group [x_hat_a; u; beta in use], updated every T (offset 0)
+        State:         one discrete group [x_hat_a; u; beta in use] (+, with a re-tune policy,
+                       the rates of the Kalman gain in use and the rates the oscillators turn
+                       at), updated every T (offset 0)
 
         Args:
             design: the nominal :class:`ActiveObserverDesign`.
             redesign: optional :class:`RedesignPolicy` (float only).
+            retune: optional :class:`RetunePolicy` (float only; a periodic design).
         """
 
         def _construct(
             self,
             design: ActiveObserverDesign,
             redesign: RedesignPolicy | None = None,
+            retune: RetunePolicy | None = None,
             converter=None,
         ):
             LeafSystem_[T].__init__(self, converter=converter)
-            if redesign is not None and T is not float:
+            if (redesign is not None or retune is not None) and T is not float:
                 raise InvalidParameterError(
-                    "redesign",
+                    "redesign/retune",
                     "on",
-                    "off for AutoDiffXd (the design is float-only: freeze beta to linearise)",
+                    "off for AutoDiffXd (the design is float-only: freeze beta and the rates "
+                    "to linearise)",
                 )
+            if retune is not None and design.disturbance.layout is None:
+                raise InvalidParameterError("retune", "on", "used with a periodic AOB design")
             self.design = design
             self.redesign = redesign
+            self.retune = retune
             self._step = AobStep(design)
             self._period = design.plant.sample_period
             self._redesign_every = (
                 None if redesign is None else max(1, round(redesign.period / self._period))
             )
+            self._retune_every = (
+                None if retune is None else max(1, round(retune.period / self._period))
+            )
             n = design.num_states
             self._n = n
-            initial = np.zeros(n + 2)
-            initial[n + 1] = design.plant.tissue.beta
-            self.DeclareDiscreteState(initial)
+            initial = [*np.zeros(n + 1), design.plant.tissue.beta]
+            if retune is not None:
+                # [rates of the Kalman gain in use; rates the oscillators turn at]
+                rates = design_rates(design)
+                initial += [rates[source] for source in RATE_SOURCES] * 2 + [-1.0]
+                self._transition = np.array(design.Phi_a)
+            self.DeclareDiscreteState(np.array(initial))
             self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
             self._measured_force = self.DeclareVectorInputPort("measured_force", 1)
             self._desired_force = self.DeclareVectorInputPort("desired_force", 1)
             if redesign is not None:
                 self._stiffness_estimate = self.DeclareVectorInputPort("stiffness_estimate", 1)
+            if retune is not None:
+                self._rate_inputs = [
+                    self.DeclareVectorInputPort(f"{source}_rate", 1) for source in RATE_SOURCES
+                ]
             state = {self.xd_ticket()}
             self.DeclareVectorOutputPort(
                 "control", 1, self._calc_control, prerequisites_of_calc=state
@@ -112,25 +173,64 @@ def AobForceController_(T):
             )
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other.design, other.redesign, converter=converter)
+            Impl._construct(self, other.design, other.redesign, other.retune, converter=converter)
 
         def _update(self, context, discrete_state):
             state = context.get_discrete_state_vector().CopyToVector()
             y = self._measured_force.Eval(context)[0]
             r = self._desired_force.Eval(context)[0]
             n = self._n
-            beta_in_use = state[n + 1]
-            if T is float:
-                step = self._step if self._redesign_every is None else self._step_for(beta_in_use)
-                new = np.empty(n + 2)
-                new[: n + 1] = step(state[: n + 1], y, r)
-            else:
+            new = np.array(state)
+            if T is not float:
                 estimate, control = aob_update(self.design, state[:n], state[n], y, r)
-                new = np.concatenate([estimate, [control], [beta_in_use]])
-            new[n + 1] = beta_in_use
+                new[:n] = estimate
+                new[n] = control
+            elif self.retune is not None:
+                self._periodic_update(context, state, new, y, r)
+            else:
+                step = self._step if self._redesign_every is None else self._step_for(state[n + 1])
+                new[: n + 1] = step(state[: n + 1], y, r)
             if self._redesign_every is not None:
                 self._maybe_redesign(context, new, r)
             discrete_state.set_value(new)
+
+        def _periodic_update(self, context, state, new, y, r):
+            n, count = self._n, len(RATE_SOURCES)
+            gains, turns, boost = (
+                slice(n + 2, n + 2 + count),
+                slice(n + 2 + count, n + 2 + 2 * count),
+                n + 2 + 2 * count,
+            )
+            time = context.get_time()
+            rates = {}
+            for (source, port), (low, high) in zip(
+                zip(RATE_SOURCES, self._rate_inputs, strict=True),
+                self.retune.rate_limits,
+                strict=True,
+            ):
+                rates[source] = min(max(port.Eval(context)[0], low), high)
+            gain_rates = state[gains]
+            if round(time / self._period) % self._retune_every == 0:
+                drift = max(
+                    abs(rates[s] / g - 1.0) for s, g in zip(RATE_SOURCES, gain_rates, strict=True)
+                )
+                if drift > self.retune.gain_tolerance:
+                    gain_rates = np.array([rates[s] for s in RATE_SOURCES])
+                    new[gains] = gain_rates
+                if drift > self.retune.boost_threshold:
+                    new[boost] = time + self.retune.boost_duration
+            design = self._design_for(
+                state[n + 1], tuple(float(g) for g in gain_rates), bool(time < new[boost])
+            )
+            estimate = state[:n]
+            turning = dict(zip(RATE_SOURCES, state[turns], strict=True))
+            if any(rates[s] != turning[s] for s in RATE_SOURCES):
+                estimate = carry_oscillators(design, estimate, turning, rates)
+                new[turns] = [rates[s] for s in RATE_SOURCES]
+            transition = periodic_transition(design, rates, out=self._transition)
+            estimate, control = aob_update(design, estimate, state[n], y, r, transition=transition)
+            new[:n] = estimate
+            new[n] = control
 
         def _maybe_redesign(self, context, new, reference):
             sample = round(context.get_time() / self._period)
@@ -141,19 +241,38 @@ def AobForceController_(T):
             current = new[n + 1]
             if not abs(estimate - current) > self.redesign.deadband * current or estimate <= 0.0:
                 return
-            old, fresh = self._design_for(current), self._design_for(float(estimate))
+            rates = (
+                tuple(float(g) for g in new[n + 2 : n + 2 + len(RATE_SOURCES)])
+                if self.retune is not None
+                else None
+            )
+            old, fresh = self._design_for(current, rates), self._design_for(float(estimate), rates)
             new[:n] = bumpless_estimate(old, fresh, new[:n], reference)
             new[n + 1] = estimate
 
-        @functools.lru_cache(maxsize=8)  # noqa: B019 (a few designs per system, kept alive)
-        def _design_for(self, beta: float) -> ActiveObserverDesign:
-            if beta == self.design.plant.tissue.beta:
-                return self.design
+        @functools.lru_cache(maxsize=16)  # noqa: B019 (a few designs per system, kept alive)
+        def _design_for(
+            self, beta: float, rates: tuple[float, ...] | None = None, boosted: bool = False
+        ) -> ActiveObserverDesign:
             nominal = self.design.plant.tissue
-            plant = self.design.plant.with_tissue(
-                KelvinBoltzmann(alpha=nominal.alpha, beta=beta, gamma=nominal.gamma)
-            )
-            return self.design.retuned(plant=plant)
+            plant = self.design.plant
+            if beta != nominal.beta:
+                plant = plant.with_tissue(
+                    KelvinBoltzmann(alpha=nominal.alpha, beta=beta, gamma=nominal.gamma)
+                )
+            disturbance = self.design.disturbance
+            if rates is not None and (
+                boosted or rates != tuple(design_rates(self.design)[s] for s in RATE_SOURCES)
+            ):
+                disturbance = retuned_disturbance(
+                    self.design.disturbance,
+                    dict(zip(RATE_SOURCES, rates, strict=True)),
+                    self._period,
+                    self.retune.boost_factor if boosted else 1.0,
+                )
+            if plant is self.design.plant and disturbance is self.design.disturbance:
+                return self.design
+            return self.design.retuned(plant=plant, disturbance=disturbance)
 
         @functools.lru_cache(maxsize=8)  # noqa: B019
         def _step_for(self, beta: float) -> AobStep:
