@@ -108,3 +108,28 @@ def plot_bode_overlay(
         row[0].grid(alpha=0.3, which="both")
         row[0].legend(fontsize=8)
     return save_figure(figure, path)
+
+
+def plot_sensitivity(
+    loops: Mapping[str, DiscreteStateSpace], path: Path, marks: Sequence[float] = ()
+) -> Path:
+    """``|S(f)| = 1/|1 + L|`` of several loops, with vertical marks (e.g. harmonic frequencies)."""
+    figure, axes = new_figure(1, 1, width=7.5, height=3.6)
+    axis = axes[0][0]
+    nyquist = 0.5 / next(iter(loops.values())).sample_period
+    frequencies = np.geomspace(0.05, min(nyquist, 100.0), 4000)
+    for label, loop in loops.items():
+        response = loop.frequency_response(2 * math.pi * frequencies)
+        axis.semilogx(frequencies, 20 * np.log10(1.0 / np.abs(1.0 + response)), label=label)
+    for mark in marks:
+        axis.axvline(mark, color="0.75", lw=0.7, ls=":")
+    axis.axhline(0.0, color="0.5", lw=0.8)
+    axis.set(
+        xlabel="frequency (Hz)",
+        ylabel="|S| (dB)",
+        title="sensitivity: force error per unit disturbance (dotted: motion harmonics)",
+    )
+    axis.set_ylim(-60, 15)
+    axis.grid(alpha=0.3, which="both")
+    axis.legend(fontsize=8)
+    return save_figure(figure, path)

@@ -209,3 +209,25 @@ def run_experiment(scenario: Scenario, *, meshcat: Any = None) -> ExperimentResu
         metrics["compensation_ratio_paper_aob"] = baseline_metrics["compensation_ratio"]
         metrics["force_error_p2p_N_paper_aob"] = baseline_metrics["force_error_p2p_N"]
     return ExperimentResult(run, reference, metrics, baseline)
+
+
+def recovery_time(
+    run: SimulationRun, event_time: float, limit: float, window: float = 1.0
+) -> float:
+    """Seconds after ``event_time`` until the force error stays below ``limit`` peak to peak.
+
+    The error is judged over sliding windows of ``window`` seconds (stepped by 0.1 s); the
+    result is the end of the first window after which every window is within ``limit``, minus
+    ``event_time``; inf if that never happens before the run ends.
+    """
+    times, force = run.signal("contact_force")
+    error = force - run.scenario.controller.desired_force
+    starts = np.arange(event_time, times[-1] - window + 1e-9, 0.1)
+    within = []
+    for start in starts:
+        chunk = error[(times >= start) & (times < start + window)]
+        within.append(np.ptp(chunk) <= limit)
+    for index in range(len(within)):
+        if all(within[index:]):
+            return float(starts[index] + window - event_time)
+    return math.inf

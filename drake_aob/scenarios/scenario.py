@@ -66,7 +66,8 @@ class MotionConfig:
         heart_rate_steps: [time (s), new rate (Hz)] pairs (arrhythmia).
         file: recorded motion CSV (t in s, z in m or z_mm in mm).
         end: "loop" or "hold" after the recording ends.
-        lowpass_hz: low-pass the recording at this frequency (0 = off).
+        lowpass_hz: low-pass the recording at this frequency (0 = off; default 5 Hz, the
+            paper's bandwidth for its in-vivo recording).
     """
 
     kind: str = "static"
@@ -80,7 +81,7 @@ class MotionConfig:
     heart_rate_steps: list[list[float]] = field(default_factory=list)
     file: str = ""
     end: str = "loop"
-    lowpass_hz: float = 0.0
+    lowpass_hz: float = 5.0
 
 
 @dataclass

@@ -1,0 +1,200 @@
+"""The periodic Active Observer (drake_aob.design.periodic and its Drake systems)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from drake_aob.design.active_observer import Covariances, design_active_observer
+from drake_aob.design.analytic_simulation import simulate_analytic
+from drake_aob.design.loop_transfer import loop_transfer_function, stability_margins
+from drake_aob.design.periodic import (
+    PeriodicTuning,
+    carry_oscillators,
+    design_periodic_aob,
+    design_rates,
+    estimate_fundamental,
+    fit_fundamental,
+    periodic_disturbance,
+    retuned_disturbance,
+)
+from drake_aob.design.plant import ContactPlant
+from drake_aob.design.robustness import mismatched_tissue
+from drake_aob.errors import InvalidParameterError
+from drake_aob.motion import HeartMotion
+from drake_aob.scenarios.crosscheck import crosscheck
+from drake_aob.scenarios.experiment import (
+    compute_metrics,
+    recovery_time,
+    simulate,
+    uncontrolled,
+)
+from drake_aob.scenarios.scenario import preset
+from drake_aob.systems.aob_controller import AobForceController, RetunePolicy
+from drake_aob.systems.rates import RateEstimatorSystem
+
+PVC = ContactPlant.from_parameters(alpha=5.0, beta=290.0, gamma=0.02)
+RATES = {"respiration": 0.2, "heart": 1.2}
+DESIGN = design_periodic_aob(PVC, RATES)
+
+
+def test_disturbance_model_structure():
+    model = periodic_disturbance(1e-10, RATES, PeriodicTuning(), 1e-3)
+    assert model.size == 1 + 2 * 6
+    np.testing.assert_array_equal(model.output, [1, 1, 0, 1, 0, 1, 0, 1, 0, 1, 0, 1, 0])
+    # Oscillator 3 is the heart fundamental: a rotation by 2 pi 1.2 Hz T per sample.
+    block = model.transition[5:7, 5:7]
+    angle = 2 * math.pi * 1.2e-3
+    np.testing.assert_allclose(
+        block, [[math.cos(angle), -math.sin(angle)], [math.sin(angle), math.cos(angle)]]
+    )
+    assert model.covariance[5, 5] == pytest.approx(1e-8 * 1.2)
+    assert design_rates(DESIGN) == pytest.approx(RATES)
+
+
+def test_retuned_disturbance_is_the_model_built_at_the_new_rates():
+    new = {"respiration": 0.25, "heart": 1.44}
+    retuned = retuned_disturbance(DESIGN.disturbance, new, 1e-3)
+    direct = periodic_disturbance(1e-10, new, PeriodicTuning(), 1e-3)
+    np.testing.assert_allclose(retuned.transition, direct.transition, atol=1e-15)
+    np.testing.assert_allclose(retuned.covariance, direct.covariance, rtol=1e-12)
+
+
+def test_internal_model_notches_the_sensitivity_at_every_harmonic():
+    loop = loop_transfer_function(DESIGN)
+    harmonics = np.array([0.2, 0.4, 1.2, 2.4, 3.6, 4.8])
+    sensitivity = 1.0 / np.abs(1.0 + loop.frequency_response(2 * math.pi * harmonics))
+    assert np.all(sensitivity < 1e-6)
+
+
+@pytest.mark.parametrize("heart_rate", [0.96, 1.2, 1.44])
+@pytest.mark.parametrize("beta_factor", [1.0, 2.0])
+def test_margins_meet_the_targets_on_nominal_and_stiffer_tissue(heart_rate, beta_factor):
+    design = design_periodic_aob(PVC, {"respiration": 0.2, "heart": heart_rate})
+    real = PVC.with_tissue(mismatched_tissue(PVC.tissue, "beta", beta_factor))
+    margins = stability_margins(loop_transfer_function(design, real))
+    assert margins.stable
+    assert margins.phase_margin_deg >= 30.0
+    assert margins.gain_margin >= 2.0
+
+
+def test_drake_linearisation_crosschecks_the_periodic_design():
+    for tissue in (None, mismatched_tissue(PVC.tissue, "beta", 2.0)):
+        check = crosscheck(DESIGN, tissue)
+        assert check.agrees and check.drake.stable
+
+
+def test_carrying_a_phasor_keeps_the_surface_displacement():
+    # A pure fundamental of surface amplitude Z: d = (-w^2 + j kv w) Z.
+    first = 3 + 1 + 2 * 2  # plant states, random walk, two respiration oscillators
+    estimate = np.zeros(DESIGN.num_states)
+    w0, w1 = 2 * math.pi * 1.2, 2 * math.pi * 1.44
+    phasor = complex(-w0 * w0, 10.0 * w0) * 1e-3
+    estimate[first], estimate[first + 1] = phasor.real, phasor.imag
+    carried = carry_oscillators(DESIGN, estimate, RATES, {"respiration": 0.2, "heart": 1.44})
+    assert complex(carried[first], carried[first + 1]) == pytest.approx(
+        complex(-w1 * w1, 10.0 * w1) * 1e-3
+    )
+    np.testing.assert_array_equal(carried[:first], estimate[:first])
+
+
+def test_design_time_simulation_shows_the_periodic_gain():
+    paper = design_active_observer(PVC, DESIGN.poles, Covariances(1e-11, 1e-6, 1e-2))
+    assert simulate_analytic(DESIGN, HeartMotion()).compensation_ratio > 0.97
+    assert simulate_analytic(paper, HeartMotion()).compensation_ratio < 0.7
+
+
+def test_fundamental_estimation_follows_the_fundamental_of_a_harmonic_signal():
+    rate, time = 50.0, np.arange(0.0, 4.0, 0.02)
+    # Harmonics as strong as the fundamental, plus a breath and noise.
+    signal = sum(np.sin(2 * math.pi * h * 1.31 * time + h) for h in (1, 2, 3, 4))
+    signal = signal + 2.0 * np.sin(2 * math.pi * 0.2 * time)
+    signal = signal + 0.1 * np.random.default_rng(0).standard_normal(time.size)
+    frequency, prominence = estimate_fundamental(signal, rate, (0.7, 3.0), 4, nuisance=(0.2, 0.4))
+    assert frequency == pytest.approx(1.31, rel=2e-3)
+    assert prominence > 1e3
+    frequency, snr = fit_fundamental(signal[-100:], rate, (1.0, 1.6), 4, nuisance=(0.2,))
+    assert frequency == pytest.approx(1.31, rel=5e-3) and snr > 100
+    noise = np.random.default_rng(1).standard_normal(time.size)
+    assert estimate_fundamental(noise, rate, (0.7, 3.0), 4)[1] < 30
+
+
+def test_rate_estimator_holds_its_prior_on_a_noise_only_force():
+    estimator = RateEstimatorSystem(PVC.discrete, 0.25, 1.0)
+    context = estimator.CreateDefaultContext()
+    generator = np.random.default_rng(0)
+    estimator.GetInputPort("control").FixValue(context, [0.0])
+    for k in range(7000):
+        context.SetTime(k * 1e-3)
+        estimator.GetInputPort("measured_force").FixValue(
+            context, [0.02 * generator.standard_normal()]
+        )
+        updated = estimator.EvalUniquePeriodicDiscreteUpdate(context)
+        context.SetDiscreteState(updated.get_vector().CopyToVector())
+    rates = [
+        estimator.GetOutputPort(name).Eval(context)[0]
+        for name in ("respiration_rate", "heart_rate")
+    ]
+    assert rates == [0.25, 1.0]
+
+
+def test_retune_policy_ports_and_restrictions():
+    system = AobForceController(DESIGN, retune=RetunePolicy())
+    names = {system.get_input_port(i).get_name() for i in range(system.num_input_ports())}
+    assert names == {"measured_force", "desired_force", "respiration_rate", "heart_rate"}
+    assert system.num_discrete_state_groups() == 1
+    with pytest.raises(InvalidParameterError, match="periodic"):
+        AobForceController(design_active_observer(PVC, DESIGN.poles), retune=RetunePolicy())
+    with pytest.raises(InvalidParameterError, match="AutoDiffXd"):
+        system.ToAutoDiffXd()
+    # With fixed rates the periodic design converts like any AOB (for linearisation).
+    assert AobForceController(DESIGN).ToAutoDiffXd().IsDifferenceEquationSystem()[0]
+
+
+def periodic_heart(rates: str, **motion):
+    scenario = preset("heart")
+    scenario.controller.kind = "aob_periodic"
+    scenario.controller.periodic.rates = rates
+    for key, value in motion.items():
+        setattr(scenario.motion, key, value)
+    return scenario
+
+
+@pytest.mark.parametrize(
+    ("rates", "metrics_start", "target"), [("known", 5.0, 0.95), ("estimated", 10.0, 0.90)]
+)
+def test_compensation_targets_on_synthetic_heart_motion(rates, metrics_start, target):
+    scenario = periodic_heart(rates)
+    scenario.metrics_start = metrics_start
+    scenario.duration = metrics_start + 15.0
+    run = simulate(scenario)
+    metrics = compute_metrics(run, simulate(uncontrolled(scenario)))
+    assert metrics["compensation_ratio"] >= target
+
+
+@pytest.mark.parametrize("rates", ["known", "estimated"])
+@pytest.mark.parametrize("new_rate", [1.44, 0.96])
+def test_heart_rate_step_is_recovered_within_three_seconds_inside_the_safety_band(rates, new_rate):
+    scenario = periodic_heart(rates, heart_rate_steps=[[12.0, new_rate]])
+    scenario.duration = 17.0
+    run = simulate(scenario)
+    _, surface = run.signal("surface_state")
+    limit = 0.1 * 290.0 * np.ptp(surface)  # 90 % compensation over 1 s windows
+    assert recovery_time(run, 12.0, limit) <= 3.0
+    times, force = run.signal("contact_force")
+    after = force[times >= 10.0]
+    assert after.min() > 1.0 and after.max() < 3.0  # within +-1 N of the 2 N target
+
+
+def test_recorded_motion_runs_through_the_periodic_aob():
+    scenario = periodic_heart(
+        "estimated", kind="recorded", file="examples/data/heart_motion_synthetic.csv"
+    )
+    scenario.metrics_start, scenario.duration = 10.0, 16.0
+    run = simulate(scenario)
+    metrics = compute_metrics(run, simulate(uncontrolled(scenario)))
+    assert 0.5 < metrics["compensation_ratio"] < 1.0
+    _, heart = run.signal("heart_rate")
+    assert heart[-1] == pytest.approx(1.25, rel=0.06)
