@@ -6,9 +6,10 @@
 Prints, for the paper's moving-tissue design and the periodic AOB (PVC phantom): phase and gain
 margins on the nominal tissue and with beta doubled, at heart rates 0.96, 1.2 and 1.44 Hz, and
 |S| at the motion's harmonics; then Drake runs on the synthetic heart with known and estimated
-rates, the +-20 % heart-rate steps (arrhythmia) with their recovery times, and the synthetic
-recording. --plots writes the sensitivity plot and the runs' figures. --tune repeats, on the
-design-time simulation, the grid search that chose the periodic AOB's default tuning.
+rates, the +-20 % heart-rate steps (arrhythmia) with their recovery times, heart-rate
+variability, and the synthetic recording. --plots writes the sensitivity plot and the runs'
+figures. --tune repeats, on the design-time simulation, the grid search that chose the periodic
+AOB's default tuning.
 """
 
 from __future__ import annotations
@@ -116,6 +117,23 @@ def rate_steps() -> None:
             )
 
 
+def variability() -> None:
+    print("\nheart-rate variability (sinusoidal, 0.2 Hz), errors after 10 s of 30 s:")
+    for amount in (0.02, 0.04):
+        for rates in ("known", "estimated"):
+            scenario = preset("heart")
+            scenario.controller.kind = "aob_periodic"
+            scenario.controller.periodic.rates = rates
+            scenario.motion.heart_rate_variability = amount
+            scenario.metrics_start, scenario.duration = 10.0, 30.0
+            m = run_experiment(scenario).metrics
+            print(
+                f"  {100 * amount:.0f} % variability, {rates:<9} rates: compensation "
+                f"{100 * m['compensation_ratio']:5.1f} %, paper's AOB "
+                f"{100 * m['compensation_ratio_paper_aob']:5.1f} %"
+            )
+
+
 def recording(plots: Path | None) -> None:
     scenario = preset("heart")
     scenario.controller.kind = "aob_periodic"
@@ -190,6 +208,7 @@ def main() -> None:
         plot_sensitivity(loops, arguments.plots / "sensitivity_periodic.png", marks=HARMONICS)
     heart_runs(arguments.plots)
     rate_steps()
+    variability()
     recording(arguments.plots)
 
 
