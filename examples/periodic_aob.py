@@ -64,32 +64,33 @@ def margins_table() -> dict:
         "paper's AOB": loop_transfer_function(paper),
         "periodic AOB": loop_transfer_function(designs["periodic AOB"](1.2)),
     }
-    print("|S| at the motion's harmonics (Hz):  " + "  ".join(f"{f:5.1f}" for f in HARMONICS))
+    probes = (0.1, *HARMONICS)  # 0.1 Hz: a slow disturbance that is no harmonic
+    print(
+        "|S| at 0.1 Hz and the motion's harmonics (Hz):  " + "  ".join(f"{f:5.1f}" for f in probes)
+    )
     for label, loop in loops.items():
-        response = loop.frequency_response(2 * math.pi * np.array(HARMONICS))
-        print(f"  {label:<34} " + "  ".join(f"{v:5.3f}" for v in 1 / np.abs(1 + response)))
+        response = loop.frequency_response(2 * math.pi * np.array(probes))
+        print(f"  {label:<45} " + "  ".join(f"{v:5.3f}" for v in 1 / np.abs(1 + response)))
     return loops
 
 
 def heart_runs(plots: Path | None) -> None:
-    print(
-        "\nDrake, synthetic heart motion (20 s; errors after 5 s, after 10 s for estimated rates):"
-    )
-    for rates in ("known", "estimated"):
+    print("\nDrake, synthetic heart motion (20 s with errors after 5 s, or 30 s after 10 s):")
+    for rates, metrics_start in (("known", 5.0), ("known", 10.0), ("estimated", 10.0)):
         scenario = preset("heart")
         scenario.controller.kind = "aob_periodic"
         scenario.controller.periodic.rates = rates
-        if rates == "estimated":
-            scenario.metrics_start, scenario.duration = 10.0, 30.0
+        if metrics_start != scenario.metrics_start:
+            scenario.metrics_start, scenario.duration = metrics_start, 30.0
         result = run_experiment(scenario)
         m = result.metrics
         print(
-            f"  periodic AOB, {rates:<9} rates: compensation {100 * m['compensation_ratio']:5.1f} %"
-            f" (paper's AOB in the same run {100 * m['compensation_ratio_paper_aob']:5.1f} %),"
-            f" p2p error {m['force_error_p2p_N']:.3f} N"
-            f" of {m['force_error_p2p_N_uncontrolled']:.3f} N"
+            f"  periodic AOB, {rates:<9} rates, after {metrics_start:2.0f} s: compensation "
+            f"{100 * m['compensation_ratio']:5.1f} % (paper's AOB in the same run "
+            f"{100 * m['compensation_ratio_paper_aob']:5.1f} %), p2p error "
+            f"{m['force_error_p2p_N']:.3f} N of {m['force_error_p2p_N_uncontrolled']:.3f} N"
         )
-        if plots:
+        if plots and metrics_start == 10.0:
             plot_experiment(result, plots / f"heart_periodic_{rates}.png")
 
 
