@@ -6,23 +6,12 @@ import json
 
 import pytest
 
-from drake_aob.cli.main import main
-
 STATIC = ["--alpha", "34.3", "--beta", "200", "--gamma", "0.024"]
 EQ_24 = ["--alpha", "27", "--beta", "190", "--gamma", "0.0345"]
 
 
-def run_cli(capsys, *argv: str) -> tuple[int, str, str]:
-    try:
-        code = main(list(argv))
-    except SystemExit as exit_:
-        code = exit_.code
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
-
-
-def test_design_json_contract(capsys):
-    code, out, _ = run_cli(capsys, "design", *STATIC, "--pole-s", "10", "--json")
+def test_design_json_contract(run_cli):
+    code, out, _ = run_cli("design", *STATIC, "--pole-s", "10", "--json")
     assert code == 0
     report = json.loads(out)
     for key in (
@@ -52,9 +41,9 @@ def test_design_json_contract(capsys):
     ],
 )
 def test_design_reproduces_tables_3_and_4_from_the_command_line(
-    capsys, pole_z, qx, paper_pm, paper_gm
+    run_cli, pole_z, qx, paper_pm, paper_gm
 ):
-    code, out, _ = run_cli(capsys, "design", *EQ_24, "--pole-z", pole_z, "--qx", qx, "--json")
+    code, out, _ = run_cli("design", *EQ_24, "--pole-z", pole_z, "--qx", qx, "--json")
     report = json.loads(out)
     assert code == 0
     assert report["phase_margin_deg"] == pytest.approx(paper_pm, abs=0.1)
@@ -65,14 +54,13 @@ def test_design_reproduces_tables_3_and_4_from_the_command_line(
 @pytest.mark.parametrize(
     ("label", "pole_z"), [(0.980, "0.996"), (0.600, "0.994"), (0.225, "0.9892")]
 )
-def test_table_3_rise_time_labels_are_the_rounded_rise_times(capsys, label, pole_z):
-    _, out, _ = run_cli(capsys, "design", *EQ_24, "--pole-z", pole_z, "--json")
+def test_table_3_rise_time_labels_are_the_rounded_rise_times(run_cli, label, pole_z):
+    _, out, _ = run_cli("design", *EQ_24, "--pole-z", pole_z, "--json")
     assert json.loads(out)["rise_time_s"] == pytest.approx(label, abs=6e-3)
 
 
-def test_margins_json_is_a_list_of_sweep_points(capsys):
+def test_margins_json_is_a_list_of_sweep_points(run_cli):
     code, out, _ = run_cli(
-        capsys,
         "margins",
         *EQ_24,
         "--pole-z",
@@ -96,10 +84,9 @@ def test_margins_json_is_a_list_of_sweep_points(capsys):
     assert all(row["stable"] for row in rows)
 
 
-def test_margins_text_reports_the_instability_onset(capsys, tmp_path):
+def test_margins_text_reports_the_instability_onset(run_cli, tmp_path):
     plot = tmp_path / "fig8.png"
     code, out, _ = run_cli(
-        capsys,
         "margins",
         *EQ_24,
         "--pole-z",
@@ -133,7 +120,7 @@ def test_margins_text_reports_the_instability_onset(capsys, tmp_path):
         ([*STATIC], "one of the arguments"),
     ],
 )
-def test_bad_design_input_is_one_line_and_exit_code_2(capsys, argv, message):
-    code, out, err = run_cli(capsys, "design", *argv)
+def test_bad_design_input_is_one_line_and_exit_code_2(run_cli, argv, message):
+    code, out, err = run_cli("design", *argv)
     assert code == 2 and out == ""
     assert err.count("\n") == 1 and message in err and "Traceback" not in err

@@ -15,14 +15,8 @@ DATA = Path(__file__).resolve().parents[1] / "examples" / "data"
 HEART = sorted(DATA.glob("heart_like_trial*.csv"))
 
 
-def run_cli(capsys, *argv: str) -> tuple[int, str, str]:
-    code = main(list(argv))
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
-
-
-def test_json_has_every_model_with_si_parameters(capsys):
-    code, out, _ = run_cli(capsys, "identify", str(HEART[0]), "--json")
+def test_json_has_every_model_with_si_parameters(run_cli):
+    code, out, _ = run_cli("identify", str(HEART[0]), "--json")
     assert code == 0
     report = json.loads(out)
     assert set(report["models"]) == {
@@ -42,9 +36,8 @@ def test_json_has_every_model_with_si_parameters(capsys):
     assert kb["mean_abs_error_N"] < 0.006
 
 
-def test_several_files_give_mean_and_std_and_cross_validation(capsys):
+def test_several_files_give_mean_and_std_and_cross_validation(run_cli):
     code, out, _ = run_cli(
-        capsys,
         "identify",
         *map(str, HEART),
         "--model",
@@ -61,8 +54,8 @@ def test_several_files_give_mean_and_std_and_cross_validation(capsys):
     assert validation["mean_abs_error_N"] > entry["mean_abs_error_N"]
 
 
-def test_table_lists_every_model_with_its_error(capsys):
-    code, out, _ = run_cli(capsys, "identify", *map(str, HEART[:2]))
+def test_table_lists_every_model_with_its_error(run_cli):
+    code, out, _ = run_cli("identify", *map(str, HEART[:2]))
     assert code == 0
     for title in (
         "Elastic",
@@ -76,14 +69,14 @@ def test_table_lists_every_model_with_its_error(capsys):
     assert "±" in out
 
 
-def test_plot_is_written_and_never_overwritten_unasked(capsys, tmp_path):
+def test_plot_is_written_and_never_overwritten_unasked(run_cli, tmp_path):
     plot = tmp_path / "fit.png"
-    code, _, _ = run_cli(capsys, "identify", str(HEART[0]), "--plot", str(plot))
+    code, _, _ = run_cli("identify", str(HEART[0]), "--plot", str(plot))
     assert code == 0 and plot.read_bytes().startswith(b"\x89PNG")
     before = plot.stat().st_mtime_ns
-    code, _, err = run_cli(capsys, "identify", str(HEART[0]), "--plot", str(plot))
+    code, _, err = run_cli("identify", str(HEART[0]), "--plot", str(plot))
     assert code == 2 and "--overwrite" in err and plot.stat().st_mtime_ns == before
-    code, _, _ = run_cli(capsys, "identify", str(HEART[0]), "--plot", str(plot), "--overwrite")
+    code, _, _ = run_cli("identify", str(HEART[0]), "--plot", str(plot), "--overwrite")
     assert code == 0
 
 
@@ -94,22 +87,22 @@ def test_plot_is_written_and_never_overwritten_unasked(capsys, tmp_path):
         ("t,x,f\n" + "".join(f"{i * 1e-3},0.01,nan\n" for i in range(30)), "line 2"),
     ],
 )
-def test_bad_file_is_one_line_on_stderr_with_exit_code_2(capsys, tmp_path, content, expected):
+def test_bad_file_is_one_line_on_stderr_with_exit_code_2(run_cli, tmp_path, content, expected):
     path = tmp_path / "bad.csv"
     path.write_text(content)
-    code, out, err = run_cli(capsys, "identify", str(path))
+    code, out, err = run_cli("identify", str(path))
     assert code == 2 and out == ""
     assert err.count("\n") == 1 and str(path) in err and expected in err
 
 
-def test_usage_errors_are_one_line_too(capsys):
+def test_usage_errors_are_one_line_too(run_cli, capsys):
     with pytest.raises(SystemExit) as raised:
         main(["identify", str(HEART[0]), "--model"])
     assert raised.value.code == 2
     assert capsys.readouterr().err.count("\n") == 1
-    code, _, err = run_cli(capsys, "identify", str(HEART[0]), "--model", "ogden")
+    code, _, err = run_cli("identify", str(HEART[0]), "--model", "ogden")
     assert code == 2 and "model" in err
-    code, _, err = run_cli(capsys, "identify", str(HEART[0]), "--cross-validate")
+    code, _, err = run_cli("identify", str(HEART[0]), "--cross-validate")
     assert code == 2 and ">= 2 files" in err
 
 

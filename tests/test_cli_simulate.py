@@ -6,8 +6,6 @@ import json
 
 import pytest
 
-from drake_aob.cli.main import main
-
 KEYS = {
     "compensation_ratio",
     "force_error_p2p_N",
@@ -25,25 +23,15 @@ KEYS = {
 }
 
 
-def run_cli(capsys, *argv: str) -> tuple[int, str, str]:
-    try:
-        code = main(list(argv))
-    except SystemExit as exit_:
-        code = exit_.code
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
-
-
 def short_scenario(tmp_path, duration: float = 4.0, metrics_start: float = 2.0) -> str:
     path = tmp_path / "short.yaml"
     path.write_text(f"duration: {duration}\nmetrics_start: {metrics_start}\n")
     return str(path)
 
 
-def test_simulate_breathing_json_contract_and_plot(capsys, tmp_path):
+def test_simulate_breathing_json_contract_and_plot(run_cli, tmp_path):
     plot = tmp_path / "breathing.png"
     code, out, _ = run_cli(
-        capsys,
         "simulate",
         "breathing",
         "--scenario",
@@ -63,20 +51,17 @@ def test_simulate_breathing_json_contract_and_plot(capsys, tmp_path):
     assert plot.read_bytes().startswith(b"\x89PNG")
 
 
-def test_simulate_static_reports_beta_and_no_compensation_ratio(capsys, tmp_path):
-    code, out, _ = run_cli(capsys, "simulate", "static", "--duration", "4", "--json")
+def test_simulate_static_reports_beta_and_no_compensation_ratio(run_cli):
+    code, out, _ = run_cli("simulate", "static", "--duration", "4", "--json")
     metrics = json.loads(out)
     assert code == 0 and metrics["compensation_ratio"] is None
     assert metrics["beta_estimate_final"] == pytest.approx(200.0, rel=0.05)
-    code, out, _ = run_cli(
-        capsys, "simulate", "static", "--duration", "4", "--json", "--no-estimate-beta"
-    )
+    code, out, _ = run_cli("simulate", "static", "--duration", "4", "--json", "--no-estimate-beta")
     assert json.loads(out)["beta_estimate_final"] is None
 
 
-def test_simulate_text_output_and_controller_off(capsys, tmp_path):
+def test_simulate_text_output_and_controller_off(run_cli, tmp_path):
     code, out, _ = run_cli(
-        capsys,
         "simulate",
         "heart",
         "--scenario",
@@ -102,21 +87,21 @@ def test_simulate_text_output_and_controller_off(capsys, tmp_path):
         (["walking"], "invalid choice"),
     ],
 )
-def test_bad_simulate_input_is_one_line_and_exit_code_2(capsys, argv, message):
-    code, out, err = run_cli(capsys, "simulate", *argv)
+def test_bad_simulate_input_is_one_line_and_exit_code_2(run_cli, argv, message):
+    code, out, err = run_cli("simulate", *argv)
     assert code == 2 and out == ""
     assert err.count("\n") == 1 and message in err
 
 
-def test_bad_motion_file_names_the_line(capsys, tmp_path):
+def test_bad_motion_file_names_the_line(run_cli, tmp_path):
     path = tmp_path / "motion.csv"
     path.write_text("t,z\n0.0,0.0\n0.1,nan\n")
-    code, _, err = run_cli(capsys, "simulate", "heart", "--motion-file", str(path))
+    code, _, err = run_cli("simulate", "heart", "--motion-file", str(path))
     assert code == 2 and "line 3" in err and "not finite" in err
 
 
-def test_diagram_prints_dot_and_renders(capsys, tmp_path):
-    code, out, _ = run_cli(capsys, "diagram", "--scenario", "static")
+def test_diagram_prints_dot_and_renders(run_cli, tmp_path):
+    code, out, _ = run_cli("diagram", "--scenario", "static")
     assert code == 0 and out.startswith("digraph")
     for name in (
         "aob_controller",
@@ -128,9 +113,9 @@ def test_diagram_prints_dot_and_renders(capsys, tmp_path):
     ):
         assert name in out
     svg = tmp_path / "diagram.svg"
-    code, out, _ = run_cli(capsys, "diagram", "-o", str(svg), "--depth", "2")
+    code, out, _ = run_cli("diagram", "-o", str(svg), "--depth", "2")
     assert code == 0 and out.startswith("digraph") and "<svg" in svg.read_text()
-    code, _, err = run_cli(capsys, "diagram", "-o", str(svg))
+    code, _, err = run_cli("diagram", "-o", str(svg))
     assert code == 2 and "--overwrite" in err
-    code, _, err = run_cli(capsys, "diagram", "-o", str(tmp_path / "diagram.txt"))
+    code, _, err = run_cli("diagram", "-o", str(tmp_path / "diagram.txt"))
     assert code == 2 and ".svg, .png or .dot" in err
