@@ -3,8 +3,15 @@
 from __future__ import annotations
 
 import pytest
+from hypothesis import settings
 
 from drake_aob.cli.main import main
+
+# CI must give the same verdict on every run: the default profile draws a fixed set of examples.
+# `pytest --hypothesis-profile=explore` searches afresh (and found the uncontrollable-plant case).
+settings.register_profile("deterministic", derandomize=True)
+settings.register_profile("explore", derandomize=False, max_examples=500)
+settings.load_profile("deterministic")
 
 
 @pytest.fixture

@@ -77,7 +77,7 @@ def first_unstable(radius, low: float, high: float) -> float:
     return 0.5 * (low + high)
 
 
-@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     alpha=st.floats(1.0, 60.0),
     beta=st.floats(50.0, 1000.0),
@@ -91,6 +91,8 @@ def first_unstable(radius, low: float, high: float) -> float:
 def test_margins_agree_with_a_closed_loop_eigenvalue_sweep(
     alpha, beta, gamma, rate, qx, qp, r, mismatch
 ):
+    # alpha = beta gamma cancels the tissue zero against its pole: no placement (a DesignError).
+    assume(abs(alpha - beta * gamma) > 0.05 * alpha)
     plant = ContactPlant.from_parameters(alpha, beta, gamma)
     design = design_active_observer(
         plant, [math.exp(-rate * 1e-3)] * 3, Covariances(10**qx, 10**qp, 10**r)

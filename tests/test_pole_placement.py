@@ -72,3 +72,10 @@ def test_step_metrics_of_a_known_response():
     metrics = step_metrics(first_order, 1e-3)
     assert metrics.rise_time == pytest.approx(math.log(9.0), abs=1e-4)
     assert metrics.overshoot_pct == 0.0
+
+
+def test_an_uncontrollable_plant_is_a_design_error():
+    # alpha = beta gamma: the KB zero cancels its pole.
+    spring_like = ContactPlant.from_parameters(alpha=1.0, beta=100.0, gamma=0.01)
+    with pytest.raises(DesignError, match="not controllable"):
+        ackermann(spring_like.discrete, [0.99] * 3)

@@ -139,12 +139,12 @@ class Margins:
     Attributes
     ----------
     phase_margin_deg : float
-        For a stable loop, the smallest extra phase lag that destabilises it: the minimum over
-        the gain crossovers of ``(180 + phase) mod 360``. For an unstable loop, minus the
-        smallest distance of a crossover's phase from -180 deg. For one crossover both read as
-        the usual ``180 + phase``, which passes through 0 as the loop destabilises; with several
-        (the resonances of an internal model) the rule stays meaningful. inf if |L| never
-        crosses 1.
+        The smallest distance, lag or lead, of a gain crossover's phase from -180 deg: the
+        smallest pure phase shift of the loop that puts it on -1. Negative for an unstable
+        loop. For one crossover in (-360, 0] deg this is the usual ``180 + phase``, which
+        passes through 0 as the loop destabilises; with several (the resonances of an internal
+        model, a conditionally stable loop) a crossover just past -180 deg counts too. inf if
+        |L| never crosses 1.
     gain_margin : float
         Upper gain margin, a linear ratio (inf if no -180 deg crossing has |L| < 1).
     lower_gain_margin : float
@@ -229,14 +229,11 @@ def stability_margins(
     stable = loop.closed_loop_spectral_radius() < 1.0
     if phase_margins:
         raw = np.array(phase_margins)
-        if stable:
-            candidates = np.mod(raw, 360.0)  # lag that brings each crossover to -180 deg
-        else:
-            wrapped = np.where(raw > 180.0, raw - 360.0, raw)
-            candidates = -np.abs(wrapped)
-            candidates = np.where(candidates == 0.0, -0.0, candidates)
-        index = int(np.argmin(candidates) if stable else np.argmax(candidates))
-        phase_margin, crossover = candidates[index], crossovers[index] / (2 * math.pi)
+        # Distance of each crossover's phase from -180 deg, lag or lead.
+        distance = np.abs(np.where(raw > 180.0, raw - 360.0, raw))
+        index = int(np.argmin(distance))
+        phase_margin = distance[index] if stable else -distance[index]
+        crossover = crossovers[index] / (2 * math.pi)
     else:
         phase_margin, crossover = math.inf, math.nan
     gain_margin, phase_crossover = min(upper) if upper else (math.inf, math.nan)

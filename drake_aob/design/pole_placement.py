@@ -35,7 +35,15 @@ def ackermann(plant: DiscretePlant, poles: ArrayLike) -> FloatArray:
     for pole in poles:
         if not abs(pole) < 1.0:
             raise InvalidParameterError("pole", complex(pole), "inside the unit circle |z| < 1")
-    gain = control.acker(plant.Phi, plant.Gamma.reshape(-1, 1), poles)
+    try:
+        gain = control.acker(plant.Phi, plant.Gamma.reshape(-1, 1), poles)
+    except ValueError:
+        # For the KB plant this happens when alpha = beta gamma: the tissue's zero cancels its
+        # pole and the tissue is a spring, which the 3-state model cannot place.
+        raise DesignError(
+            "the plant is not controllable from u, so its poles cannot be placed (for Kelvin-"
+            "Boltzmann tissue: alpha = beta * gamma cancels the tissue zero against its pole)"
+        ) from None
     # control 0.10 may return a 1-D array; always hand back a flat (n,) float vector.
     return np.real_if_close(np.asarray(gain)).reshape(-1).astype(float)
 
