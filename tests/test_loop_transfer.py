@@ -91,8 +91,9 @@ def first_unstable(radius, low: float, high: float) -> float:
 def test_margins_agree_with_a_closed_loop_eigenvalue_sweep(
     alpha, beta, gamma, rate, qx, qp, r, mismatch
 ):
-    # alpha = beta gamma cancels the tissue zero against its pole: no placement (a DesignError).
+    # The zero -beta/alpha on a pole (-1/gamma or -kv = -10) leaves no placement (a DesignError).
     assume(abs(alpha - beta * gamma) > 0.05 * alpha)
+    assume(abs(alpha - beta / 10.0) > 0.05 * alpha)
     plant = ContactPlant.from_parameters(alpha, beta, gamma)
     design = design_active_observer(
         plant, [math.exp(-rate * 1e-3)] * 3, Covariances(10**qx, 10**qp, 10**r)

@@ -74,8 +74,14 @@ def test_step_metrics_of_a_known_response():
     assert metrics.overshoot_pct == 0.0
 
 
-def test_an_uncontrollable_plant_is_a_design_error():
-    # alpha = beta gamma: the KB zero cancels its pole.
-    spring_like = ContactPlant.from_parameters(alpha=1.0, beta=100.0, gamma=0.01)
+@pytest.mark.parametrize(
+    "alpha, beta, gamma",
+    [
+        (1.0, 100.0, 0.01),  # alpha = beta gamma: the KB zero cancels the tissue pole -1/gamma
+        (5.0, 50.0, 0.0625),  # alpha = beta / kv: it cancels the velocity-loop pole -kv
+    ],
+)
+def test_an_uncontrollable_plant_is_a_design_error(alpha, beta, gamma):
+    cancelling = ContactPlant.from_parameters(alpha, beta, gamma)
     with pytest.raises(DesignError, match="not controllable"):
-        ackermann(spring_like.discrete, [0.99] * 3)
+        ackermann(cancelling.discrete, [0.99] * 3)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from pydrake.autodiffutils import AutoDiffXd, ExtractValue
+from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_aob.design.active_observer import (
@@ -15,12 +16,13 @@ from drake_aob.design.active_observer import (
 )
 from drake_aob.design.plant import ContactPlant
 from drake_aob.design.stiffness_estimation import StiffnessEstimator
-from drake_aob.motion import Breathing
+from drake_aob.motion import Breathing, HeartMotion, RateStep
 from drake_aob.systems.aob_controller import AobForceController, RedesignPolicy
 from drake_aob.systems.arm import PROBE_DOWN_CONFIGURATION, add_probe_arm
 from drake_aob.systems.disturbance import DisturbanceSource
 from drake_aob.systems.force_sensor import ForceSensor, sensor_noise
 from drake_aob.systems.operational_space import OperationalSpaceController
+from drake_aob.systems.rates import EcgHeartRate
 from drake_aob.systems.stiffness_estimator import StiffnessEstimatorSystem
 from drake_aob.systems.tissue_contact import TissueContactForce
 from drake_aob.tissue.models import Fractional, HuntCrossley, KelvinBoltzmann
@@ -220,3 +222,22 @@ def test_stiffness_estimator_system():
     )
     assert system.num_discrete_state_groups() == 1
     assert system.ToAutoDiffXd().num_discrete_state_groups() == 1
+
+
+def test_ecg_reports_each_rr_interval_from_the_first_beat():
+    motion = HeartMotion(heart_rate=1.25, rate_steps=(RateStep(time=4.0, rate=1.6),))
+    ecg = EcgHeartRate(motion)
+    assert ecg.get_output_port().get_name() == "heart_rate"
+    assert ecg.num_discrete_state_groups() == 1 and ecg.num_continuous_states() == 0
+    simulator = Simulator(ecg)
+    context = simulator.get_mutable_context()
+    seen = []
+    for time in np.arange(0.1, 7.0, 0.1):
+        simulator.AdvanceTo(time)
+        seen.append((time, ecg.get_output_port().Eval(context)[0]))
+    # The first R-peak (t = 0.8 s) measures one 0.8 s RR interval, to the 1 ms sample.
+    first_beat = [rate for time, rate in seen if 0.85 < time < 1.5]
+    assert first_beat and all(rate == pytest.approx(1.25, rel=2e-3) for rate in first_beat)
+    # After the step the next full RR interval reads the new rate.
+    settled = [rate for time, rate in seen if time > 5.5]
+    assert all(rate == pytest.approx(1.6, rel=2e-3) for rate in settled)

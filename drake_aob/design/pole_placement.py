@@ -38,11 +38,13 @@ def ackermann(plant: DiscretePlant, poles: ArrayLike) -> FloatArray:
     try:
         gain = control.acker(plant.Phi, plant.Gamma.reshape(-1, 1), poles)
     except ValueError:
-        # For the KB plant this happens when alpha = beta gamma: the tissue's zero cancels its
-        # pole and the tissue is a spring, which the 3-state model cannot place.
+        # For the KB plant (Eq. 11, poles 0, -kv, -1/gamma) this happens when its zero
+        # -beta/alpha cancels a pole: alpha = beta gamma (the tissue is a spring) or
+        # alpha = beta / kv (the tissue zero sits on the velocity-loop pole).
         raise DesignError(
             "the plant is not controllable from u, so its poles cannot be placed (for Kelvin-"
-            "Boltzmann tissue: alpha = beta * gamma cancels the tissue zero against its pole)"
+            "Boltzmann tissue the zero s = -beta/alpha cancels a pole: alpha = beta * gamma or "
+            "alpha = beta / kv)"
         ) from None
     # control 0.10 may return a 1-D array; always hand back a flat (n,) float vector.
     return np.real_if_close(np.asarray(gain)).reshape(-1).astype(float)

@@ -43,8 +43,9 @@ class EcgHeartRate(LeafSystem):
             )
         self.motion = motion
         self.sample_period = require_positive("sample_period", sample_period, "s")
-        # The monitor has run before t = 0: the last beat was one period ago.
-        self.DeclareDiscreteState([0.0, -1.0 / motion.heart_rate, motion.heart_rate])
+        # The heart phase is 0 at t = 0, so a beat starts there: the first R-peak, one period
+        # later, measures the true RR interval (not two periods, as a peak at -1/rate would).
+        self.DeclareDiscreteState([0.0, 0.0, motion.heart_rate])
         self.DeclarePeriodicDiscreteUpdateEvent(sample_period, 0.0, self._update)
         self.DeclareVectorOutputPort(
             "heart_rate", 1, self._calc_heart_rate, prerequisites_of_calc={self.xd_ticket()}
