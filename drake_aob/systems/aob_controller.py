@@ -250,9 +250,16 @@ def AobForceController_(T):
             new[:n] = bumpless_estimate(old, fresh, new[:n], reference)
             new[n + 1] = estimate
 
-        @functools.lru_cache(maxsize=16)  # noqa: B019 (a few designs per system, kept alive)
         def _design_for(
             self, beta: float, rates: tuple[float, ...] | None = None, boosted: bool = False
+        ) -> ActiveObserverDesign:
+            # One cache key per design: lru_cache keys f(b) and f(b, None) apart, which made
+            # every re-design compute its design twice.
+            return self._cached_design(float(beta), rates, bool(boosted))
+
+        @functools.lru_cache(maxsize=16)  # noqa: B019 (a few designs per system, kept alive)
+        def _cached_design(
+            self, beta: float, rates: tuple[float, ...] | None, boosted: bool
         ) -> ActiveObserverDesign:
             nominal = self.design.plant.tissue
             plant = self.design.plant
