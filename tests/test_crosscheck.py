@@ -20,6 +20,7 @@ from drake_aob.scenarios.builder import controller_design
 from drake_aob.scenarios.crosscheck import crosscheck
 from drake_aob.scenarios.scenario import preset
 
+PVC_PHANTOM = ["--alpha", "5", "--beta", "290", "--gamma", "0.02"]
 EQ_24 = ContactPlant.from_parameters(alpha=27.0, beta=190.0, gamma=0.0345)
 DESIGNS = {
     "static": controller_design(preset("static")),
@@ -82,12 +83,7 @@ def test_crosscheck_command_json_contract(capsys, tmp_path):
     code = main(
         [
             "crosscheck",
-            "--alpha",
-            "5",
-            "--beta",
-            "290",
-            "--gamma",
-            "0.02",
+            *PVC_PHANTOM,
             "--rise-time",
             "0.08",
             "--qx",
@@ -118,12 +114,7 @@ def test_crosscheck_rejects_a_case_without_delta(capsys):
     code = main(
         [
             "crosscheck",
-            "--alpha",
-            "5",
-            "--beta",
-            "290",
-            "--gamma",
-            "0.02",
+            *PVC_PHANTOM,
             "--pole-s",
             "20",
             "--case",
