@@ -121,7 +121,9 @@ def rate_steps() -> None:
 def variability() -> None:
     print("\nheart-rate variability (sinusoidal, 0.2 Hz), errors after 10 s of 30 s:")
     for amount in (0.02, 0.04):
-        for rates in ("known", "estimated"):
+        # "true": the instantaneous rate, a simulation-only bound that separates the error of
+        # the rate source from that of the observer.
+        for rates in ("known", "estimated", "true"):
             scenario = preset("heart")
             scenario.controller.kind = "aob_periodic"
             scenario.controller.periodic.rates = rates

@@ -119,3 +119,24 @@ def test_diagram_prints_dot_and_renders(run_cli, tmp_path):
     assert code == 2 and "--overwrite" in err
     code, _, err = run_cli("diagram", "-o", str(tmp_path / "diagram.txt"))
     assert code == 2 and ".svg, .png or .dot" in err
+
+
+def test_simulate_choices_are_the_builders_kinds_and_rate_modes():
+    import argparse
+
+    from drake_aob.cli import simulate
+    from drake_aob.scenarios.builder import CONTROLLER_KINDS, RATE_MODES
+
+    parser = argparse.ArgumentParser()
+    simulate.add_arguments(parser)
+    choices = {action.dest: action.choices for action in parser._actions}
+    assert tuple(choices["controller"]) == CONTROLLER_KINDS
+    assert tuple(choices["rates"]) == RATE_MODES
+
+
+def test_true_rates_exist_only_for_the_synthetic_heart(run_cli):
+    code, _, err = run_cli(
+        "simulate", "breathing", "--controller", "aob_periodic", "--rates", "true"
+    )
+    assert code == 2 and "controller.periodic.rates" in err and "synthetic heart" in err
+    assert len(err.strip().splitlines()) == 1

@@ -188,6 +188,14 @@ def test_heart_rate_step_is_recovered_within_three_seconds_inside_the_safety_ban
     assert after.min() > 1.0 and after.max() < 3.0  # within +-1 N of the 2 N target
 
 
+def test_respiratory_heart_rate_variability_is_compensated_with_the_ecg():
+    # 4 % sinus arrhythmia at the breathing rate: the ECG's RSA model follows it between beats.
+    scenario = periodic_heart("known", heart_rate_variability=0.04)
+    scenario.metrics_start, scenario.duration = 10.0, 20.0
+    metrics = compute_metrics(simulate(scenario), simulate(uncontrolled(scenario)))
+    assert metrics["compensation_ratio"] >= 0.95
+
+
 def test_recorded_motion_runs_through_the_periodic_aob():
     scenario = periodic_heart(
         "estimated", kind="recorded", file="examples/data/heart_motion_synthetic.csv"

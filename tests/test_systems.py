@@ -16,13 +16,14 @@ from drake_aob.design.active_observer import (
 )
 from drake_aob.design.plant import ContactPlant
 from drake_aob.design.stiffness_estimation import StiffnessEstimator
+from drake_aob.errors import InvalidParameterError
 from drake_aob.motion import Breathing, HeartMotion, RateStep
 from drake_aob.systems.aob_controller import AobForceController, RedesignPolicy
 from drake_aob.systems.arm import PROBE_DOWN_CONFIGURATION, add_probe_arm
 from drake_aob.systems.disturbance import DisturbanceSource
 from drake_aob.systems.force_sensor import ForceSensor, sensor_noise
 from drake_aob.systems.operational_space import OperationalSpaceController
-from drake_aob.systems.rates import EcgHeartRate
+from drake_aob.systems.rates import EcgHeartRate, TrueHeartRate
 from drake_aob.systems.stiffness_estimator import StiffnessEstimatorSystem
 from drake_aob.systems.tissue_contact import TissueContactForce
 from drake_aob.tissue.models import Fractional, HuntCrossley, KelvinBoltzmann
@@ -241,3 +242,18 @@ def test_ecg_reports_each_rr_interval_from_the_first_beat():
     # After the step the next full RR interval reads the new rate.
     settled = [rate for time, rate in seen if time > 5.5]
     assert all(rate == pytest.approx(1.6, rel=2e-3) for rate in settled)
+
+
+def test_true_heart_rate_is_the_motions_instantaneous_rate():
+    motion = HeartMotion(variability=0.04, rate_steps=(RateStep(time=2.0, rate=1.5),))
+    source = TrueHeartRate(motion)
+    assert source.num_input_ports() == 0 and source.get_output_port().get_name() == "heart_rate"
+    assert source.num_discrete_state_groups() == 0 and source.num_continuous_states() == 0
+    context = source.CreateDefaultContext()
+    for time in (0.0, 0.7, 1.9, 2.1, 4.3):
+        context.SetTime(time)
+        rate = source.get_output_port().Eval(context)[0]
+        assert rate == pytest.approx(float(motion.heart_rate_at(time)), rel=1e-12)
+    assert rate == pytest.approx(1.5, rel=0.05)
+    with pytest.raises(InvalidParameterError, match="HeartMotion"):
+        TrueHeartRate(Breathing())

@@ -60,8 +60,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--rates",
-        choices=("known", "estimated"),
-        help="aob_periodic: rates from the ventilator and ECG, or estimated blind",
+        choices=("known", "estimated", "true"),
+        help="aob_periodic: rates from the ventilator and ECG, estimated blind, or the synthetic "
+        "heart's true instantaneous rate (a simulation-only bound)",
     )
     parser.add_argument(
         "--heart-harmonics",

@@ -55,7 +55,7 @@ from drake_aob.systems.arm import ARM_URDF, add_probe_arm, solve_tool_tip_positi
 from drake_aob.systems.disturbance import DisturbanceSource
 from drake_aob.systems.force_sensor import ForceSensor
 from drake_aob.systems.operational_space import OperationalSpaceController
-from drake_aob.systems.rates import EcgHeartRate, RateEstimatorSystem
+from drake_aob.systems.rates import EcgHeartRate, RateEstimatorSystem, TrueHeartRate
 from drake_aob.systems.stiffness_estimator import StiffnessEstimatorSystem
 from drake_aob.systems.tissue_contact import TissueContactForce
 from drake_aob.tissue.contact import static_deformation
@@ -63,6 +63,10 @@ from drake_aob.tissue.models import KelvinBoltzmann, TissueModel, model_class
 
 #: Controller kinds of ``controller.kind``.
 CONTROLLER_KINDS = ("aob", "aob_periodic", "off")
+
+#: Rate sources of ``controller.periodic.rates``: the ventilator setting and an ECG, blind
+#: estimation, or (simulation only) the synthetic heart's true instantaneous rate.
+RATE_MODES = ("known", "estimated", "true")
 
 #: Logged signals, by name: (system key, output port name, control periods between samples).
 #: The forces, which the metrics use, are logged every period; the rest, for plots, every 10.
@@ -115,6 +119,8 @@ def surface_motion(scenario: Scenario) -> SurfaceMotion:
             heart_rate=motion.heart_rate,
             heart_amplitudes=tuple(motion.heart_amplitudes),
             variability=motion.heart_rate_variability,
+            variability_frequency=motion.heart_rate_variability_frequency
+            or motion.respiration_rate,
             rate_steps=tuple(steps),
         )
     if motion.kind == "recorded":
@@ -166,13 +172,20 @@ def known_rates(scenario: Scenario) -> dict[str, float]:
 def initial_rates(scenario: Scenario) -> dict[str, float]:
     """Rates the periodic AOB starts from."""
     periodic = scenario.controller.periodic
-    if periodic.rates == "known":
-        return known_rates(scenario)
+    if periodic.rates not in RATE_MODES:
+        raise InvalidParameterError(
+            "controller.periodic.rates", periodic.rates, f"one of {RATE_MODES}"
+        )
+    if periodic.rates == "true" and scenario.motion.kind != "heart":
+        raise InvalidParameterError(
+            "controller.periodic.rates",
+            "true",
+            "'known' or 'estimated' (true rates exist only "
+            f"for the synthetic heart motion, not {scenario.motion.kind!r})",
+        )
     if periodic.rates == "estimated":
         return {"respiration": periodic.prior_respiration_rate, "heart": periodic.prior_heart_rate}
-    raise InvalidParameterError(
-        "controller.periodic.rates", periodic.rates, "'known' or 'estimated'"
-    )
+    return known_rates(scenario)
 
 
 @dataclass
@@ -382,9 +395,19 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
 
 
 def _add_rate_sources(builder, scenario: Scenario, motion, aob, systems) -> None:
-    """Respiration and heart rates for the periodic AOB: known (ventilator, ECG) or estimated."""
+    """Respiration and heart rates for the periodic AOB: known (ventilator, ECG), true or
+    estimated."""
     T = scenario.sample_period
-    if scenario.controller.periodic.rates == "known":
+    if scenario.controller.periodic.rates == "true":
+        respiration = builder.AddNamedSystem(
+            "ventilator", ConstantVectorSource([known_rates(scenario)["respiration"]])
+        )
+        respiration_port = respiration.get_output_port()
+        systems["heart_rate_source"] = heart = builder.AddNamedSystem(
+            "true_heart_rate", TrueHeartRate(motion)
+        )
+        heart_port = heart.get_output_port()
+    elif scenario.controller.periodic.rates == "known":
         rates = known_rates(scenario)
         respiration = builder.AddNamedSystem(
             "ventilator", ConstantVectorSource([rates["respiration"]])
@@ -392,7 +415,7 @@ def _add_rate_sources(builder, scenario: Scenario, motion, aob, systems) -> None
         respiration_port = respiration.get_output_port()
         if isinstance(motion, HeartMotion):
             systems["heart_rate_source"] = heart = builder.AddNamedSystem(
-                "ecg", EcgHeartRate(motion, T)
+                "ecg", EcgHeartRate(motion, rates["respiration"], T)
             )
         else:
             heart = builder.AddNamedSystem(

@@ -63,6 +63,8 @@ class MotionConfig:
         respiration_rate, respiration_amplitudes, heart_rate, heart_amplitudes: synthetic heart,
             Hz and m per harmonic.
         heart_rate_variability: relative sinusoidal heart-rate modulation.
+        heart_rate_variability_frequency: its frequency, Hz; 0 (default) = the respiration rate
+            (respiratory sinus arrhythmia, the dominant variability under ventilation).
         heart_rate_steps: [time (s), new rate (Hz)] pairs (arrhythmia).
         file: recorded motion CSV (t in s, z in m or z_mm in mm).
         end: "loop" or "hold" after the recording ends.
@@ -78,6 +80,7 @@ class MotionConfig:
     heart_rate: float = 1.2
     heart_amplitudes: list[float] = field(default_factory=lambda: [1.5e-3, 0.8e-3, 0.4e-3, 2e-4])
     heart_rate_variability: float = 0.0
+    heart_rate_variability_frequency: float = 0.0
     heart_rate_steps: list[list[float]] = field(default_factory=list)
     file: str = ""
     end: str = "loop"
@@ -89,8 +92,9 @@ class PeriodicConfig:
     """The periodic AOB (``controller.kind: aob_periodic``, :mod:`drake_aob.design.periodic`).
 
     Attributes:
-        rates: "known" (ventilator setting and ECG R-peaks) or "estimated" (blind, from the
-            AOB's disturbance estimate).
+        rates: "known" (ventilator setting and ECG R-peaks), "estimated" (blind, from the
+            force and the control) or "true" (simulation only: the synthetic heart's
+            instantaneous rate, the bound for any rate source).
         respiration_harmonics, heart_harmonics: oscillators per rhythm.
         oscillator_covariance_per_hz: q of an oscillator per Hz of its frequency.
         rise_time: s, and qp: the base design's triple pole and random-walk covariance (qx and

@@ -8,6 +8,7 @@ import math
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from drake_aob.design.heart_rate import RsaHeartRate
 from drake_aob.design.periodic import (
     estimate_fundamental,
     fit_fundamental,
@@ -19,23 +20,31 @@ from drake_aob.motion import HeartMotion
 
 
 class EcgHeartRate(LeafSystem):
-    """Heart rate from R-peak times, as a monitor's ECG trigger gives it.
+    """Heart rate from R-peak times, as a monitor's ECG trigger gives them.
 
-    An R-peak fires each time the heartbeat phase of the motion completes a cycle; the rate is
-    ``1 / RR`` of the last two peaks (RR quantised to the sample period), held until the next
-    peak. A rate change therefore reaches the controller one beat late, as in the operating room.
+    An R-peak fires each time the heartbeat phase of the motion completes a cycle (its time
+    quantised to the sample period). Between peaks the rate comes from
+    :class:`~drake_aob.design.heart_rate.RsaHeartRate`: a respiratory-sinus-arrhythmia model
+    fitted to the last RR intervals and the ventilator's respiration rate, used while it predicts
+    the beats better than the last ``1 / RR`` (which lags the rate by a beat), else that ``1 / RR``.
 
     Input ports:   none
     Output ports:  heart_rate (Hz)
-    State:         one discrete group [beats seen; time of the last R-peak; rate], updated
-                   every ``sample_period``
+    State:         one discrete group [beats seen; the RSA tracker's state], updated every
+                   ``sample_period``
 
     Args:
         motion: the synthetic heart motion whose beats the ECG sees.
+        respiration_rate: the ventilator setting, Hz (default: the motion's).
         sample_period: s.
     """
 
-    def __init__(self, motion: HeartMotion, sample_period: float = 1e-3) -> None:
+    def __init__(
+        self,
+        motion: HeartMotion,
+        respiration_rate: float | None = None,
+        sample_period: float = 1e-3,
+    ) -> None:
         super().__init__()
         if not isinstance(motion, HeartMotion):
             raise InvalidParameterError(
@@ -43,25 +52,61 @@ class EcgHeartRate(LeafSystem):
             )
         self.motion = motion
         self.sample_period = require_positive("sample_period", sample_period, "s")
-        # The heart phase is 0 at t = 0, so a beat starts there: the first R-peak, one period
-        # later, measures the true RR interval (not two periods, as a peak at -1/rate would).
-        self.DeclareDiscreteState([0.0, 0.0, motion.heart_rate])
+        self.tracker = RsaHeartRate(
+            respiration_rate if respiration_rate is not None else motion.respiration_rate,
+            motion.heart_rate,
+        )
+        # The heart phase is 0 at t = 0, so a beat starts there (the tracker's initial state).
+        self.DeclareDiscreteState(np.concatenate([[0.0], self.tracker.initial_state()]))
         self.DeclarePeriodicDiscreteUpdateEvent(sample_period, 0.0, self._update)
         self.DeclareVectorOutputPort(
-            "heart_rate", 1, self._calc_heart_rate, prerequisites_of_calc={self.xd_ticket()}
+            "heart_rate",
+            1,
+            self._calc_heart_rate,
+            prerequisites_of_calc={self.xd_ticket(), self.time_ticket()},
         )
 
     def _update(self, context, discrete_state) -> None:
-        beats, last_peak, rate = context.get_discrete_state_vector().CopyToVector()
+        state = context.get_discrete_state_vector().CopyToVector()
         time = context.get_time()
         completed = math.floor(self.motion.heart_phase(time))
-        if completed > beats:
-            rate = 1.0 / (time - last_peak)
-            beats, last_peak = float(completed), time
-        discrete_state.set_value(np.array([beats, last_peak, rate]))
+        if completed > state[0]:
+            state = np.concatenate([[float(completed)], self.tracker.on_peak(state[1:], time)])
+        discrete_state.set_value(state)
 
     def _calc_heart_rate(self, context, output) -> None:
-        output.SetAtIndex(0, context.get_discrete_state_vector().GetAtIndex(2))
+        state = context.get_discrete_state_vector().CopyToVector()
+        output.SetAtIndex(0, self.tracker.rate(state[1:], context.get_time()))
+
+
+class TrueHeartRate(LeafSystem):
+    """The synthetic heart's instantaneous rate: the bound that no real rate source reaches.
+
+    For simulation studies only (``rates: true``): it tells how much of the periodic AOB's error
+    comes from its rate source (an ECG is a beat late, blind estimation a window late) rather
+    than from the observer.
+
+    Input ports:   none
+    Output ports:  heart_rate (Hz), :meth:`HeartMotion.heart_rate_at` the current time
+    State:         none
+
+    Args:
+        motion: the synthetic heart motion.
+    """
+
+    def __init__(self, motion: HeartMotion) -> None:
+        super().__init__()
+        if not isinstance(motion, HeartMotion):
+            raise InvalidParameterError(
+                "motion", type(motion).__name__, "a HeartMotion (true rates exist only for it)"
+            )
+        self.motion = motion
+        self.DeclareVectorOutputPort(
+            "heart_rate", 1, self._calc_heart_rate, prerequisites_of_calc={self.time_ticket()}
+        )
+
+    def _calc_heart_rate(self, context, output) -> None:
+        output.SetAtIndex(0, float(self.motion.heart_rate_at(context.get_time())))
 
 
 class RateEstimatorSystem(LeafSystem):
