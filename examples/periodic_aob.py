@@ -119,19 +119,22 @@ def rate_steps() -> None:
 
 
 def variability() -> None:
-    print("\nheart-rate variability (sinusoidal, 0.2 Hz), errors after 10 s of 30 s:")
-    for amount in (0.02, 0.04):
-        # "true": the instantaneous rate, a simulation-only bound that separates the error of
-        # the rate source from that of the observer.
+    print("\nheart-rate variability (sinusoidal), errors after 10 s of 30 s:")
+    # At the breathing rate (sinus arrhythmia, which the ECG's RSA model assumes) and at 0.1 Hz
+    # (Mayer waves, which it does not). "true": the instantaneous rate, a simulation-only bound
+    # that separates the error of the rate source from that of the observer.
+    for amount, frequency in ((0.02, 0.0), (0.04, 0.0), (0.04, 0.1)):
         for rates in ("known", "estimated", "true"):
             scenario = preset("heart")
             scenario.controller.kind = "aob_periodic"
             scenario.controller.periodic.rates = rates
             scenario.motion.heart_rate_variability = amount
+            scenario.motion.heart_rate_variability_frequency = frequency
             scenario.metrics_start, scenario.duration = 10.0, 30.0
             m = run_experiment(scenario).metrics
+            at = (f"{frequency:.1f} Hz" if frequency else "breathing") + ","
             print(
-                f"  {100 * amount:.0f} % variability, {rates:<9} rates: compensation "
+                f"  {100 * amount:.0f} % at {at:<10} {rates:<9} rates: compensation "
                 f"{100 * m['compensation_ratio']:5.1f} %, paper's AOB "
                 f"{100 * m['compensation_ratio_paper_aob']:5.1f} %"
             )
