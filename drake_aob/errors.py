@@ -51,6 +51,40 @@ class InvalidDataError(DrakeAobError):
         super().__init__(f"{source}: {problem}")
 
 
+class InvalidSignalError(DrakeAobError):
+    """A sample of an input signal (a sensor reading, a command) cannot be used, e.g. a NaN.
+
+    Parameters
+    ----------
+    signal : str
+        The input, as its port or argument is named (``"measured_force"``).
+    value : float
+        The offending sample.
+    allowed : str
+        What is allowed (``"a finite number of N"``).
+    time : float, optional
+        Simulation time of the sample, s.
+    """
+
+    def __init__(self, signal: str, value: float, allowed: str, time: float | None = None) -> None:
+        self.signal = signal
+        self.value = value
+        self.allowed = allowed
+        self.time = time
+        at = "" if time is None else f" at t = {time:.6g} s"
+        super().__init__(f"{signal}={value!r}{at} is not allowed: {signal} must be {allowed}")
+
+
+def require_finite_signals(time: float | None = None, **samples: float) -> None:
+    """Raise :class:`InvalidSignalError` for the first sample that is NaN or infinite.
+
+    Runs every control period, so it costs one ``math.isfinite`` per sample when all is well.
+    """
+    for signal, value in samples.items():
+        if not math.isfinite(value):
+            raise InvalidSignalError(signal, float(value), "a finite number", time)
+
+
 class DesignError(DrakeAobError):
     """A controller design is infeasible or unstable (e.g. an unreachable rise time)."""
 

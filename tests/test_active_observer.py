@@ -16,7 +16,7 @@ from drake_aob.design.active_observer import (
     poles_from_specification,
 )
 from drake_aob.design.plant import ContactPlant
-from drake_aob.errors import InvalidParameterError
+from drake_aob.errors import InvalidParameterError, InvalidSignalError
 from drake_aob.tissue.models import KelvinBoltzmann
 
 PLANT = ContactPlant.from_parameters(alpha=34.3, beta=200.0, gamma=0.024)
@@ -140,3 +140,20 @@ def test_disturbance_model_and_covariances_validate():
         Covariances(R=-1.0)
     with pytest.raises(InvalidParameterError, match="exactly one"):
         poles_from_specification(PLANT, pole_s=10.0, pole_z=0.99)
+
+
+@pytest.mark.parametrize("time_varying_gain", [False, True])
+@pytest.mark.parametrize(
+    ("reading", "name"),
+    [((float("nan"), 2.0), "measured_force"), ((1.0, float("-inf")), "reference")],
+)
+def test_a_non_finite_reading_is_refused_and_leaves_the_state_alone(
+    time_varying_gain, reading, name
+):
+    controller = AobController(DESIGN, time_varying_gain=time_varying_gain)
+    controller.step(1.0, 2.0)
+    before = (controller.estimate.copy(), controller.control)
+    with pytest.raises(InvalidSignalError, match=f"{name}=.*finite number"):
+        controller.step(*reading)
+    np.testing.assert_array_equal(controller.estimate, before[0])
+    assert controller.control == before[1]

@@ -16,7 +16,7 @@ from drake_aob.design.active_observer import (
 )
 from drake_aob.design.plant import ContactPlant
 from drake_aob.design.stiffness_estimation import StiffnessEstimator
-from drake_aob.errors import InvalidParameterError
+from drake_aob.errors import InvalidParameterError, InvalidSignalError
 from drake_aob.motion import Breathing, HeartMotion, RateStep
 from drake_aob.systems.aob_controller import AobForceController, RedesignPolicy
 from drake_aob.systems.arm import PROBE_DOWN_CONFIGURATION, add_probe_arm
@@ -257,3 +257,26 @@ def test_true_heart_rate_is_the_motions_instantaneous_rate():
     assert rate == pytest.approx(1.5, rel=0.05)
     with pytest.raises(InvalidParameterError, match="HeartMotion"):
         TrueHeartRate(Breathing())
+
+
+@pytest.mark.parametrize("port", ["measured_force", "desired_force"])
+def test_a_nan_reading_stops_the_aob_with_the_port_and_time(port):
+    controller = AobForceController(DESIGN)
+    context = controller.CreateDefaultContext()
+    readings = {"measured_force": 1.0, "desired_force": 2.0, port: float("nan")}
+    for name, value in readings.items():
+        controller.GetInputPort(name).FixValue(context, [value])
+    simulator = Simulator(controller, context)
+    with pytest.raises(InvalidSignalError, match=f"{port}=nan at t = 0 s"):
+        simulator.AdvanceTo(0.01)
+
+
+def test_a_nan_reading_stops_the_stiffness_estimator():
+    estimator = StiffnessEstimatorSystem(
+        StiffnessEstimator(alpha=34.3, gamma=0.024), 150.0, 1e4, 0.0
+    )
+    context = estimator.CreateDefaultContext()
+    estimator.GetInputPort("measured_force").FixValue(context, [float("inf")])
+    estimator.GetInputPort("tool_tip_state").FixValue(context, np.zeros(6))
+    with pytest.raises(InvalidSignalError, match="measured_force=inf"):
+        Simulator(estimator, context).AdvanceTo(0.01)

@@ -51,7 +51,12 @@ from drake_aob.design.pole_placement import (
     triple_pole_for_rise_time,
     triple_pole_metrics,
 )
-from drake_aob.errors import DesignError, InvalidParameterError, require_positive
+from drake_aob.errors import (
+    DesignError,
+    InvalidParameterError,
+    require_finite_signals,
+    require_positive,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -444,7 +449,16 @@ class AobController:
         self._state[-1] = control
 
     def step(self, measured_force: float, reference: float) -> float:
-        """Advance one sample with ``y_k`` (N) and ``r_k`` (N); return ``u_k`` (m/s^2)."""
+        """Advance one sample with ``y_k`` (N) and ``r_k`` (N); return ``u_k`` (m/s^2).
+
+        Raises
+        ------
+        InvalidSignalError
+            If ``measured_force`` or ``reference`` is NaN or infinite (a sensor dropout would
+            otherwise poison the estimate for good).
+        """
+        if not (math.isfinite(measured_force) and math.isfinite(reference)):
+            require_finite_signals(measured_force=measured_force, reference=reference)
         if self.time_varying_gain:
             self.covariance, self._gain = advance_covariance(self.design, self.covariance)
             estimate, control = aob_update(

@@ -4,6 +4,7 @@ periodic AOB, on-line re-tuning to the respiration and heart rates."""
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,7 +24,12 @@ from drake_aob.design.periodic import (
     periodic_transition,
     retuned_disturbance,
 )
-from drake_aob.errors import InvalidParameterError, require_non_negative, require_positive
+from drake_aob.errors import (
+    InvalidParameterError,
+    require_finite_signals,
+    require_non_negative,
+    require_positive,
+)
 from drake_aob.tissue.models import KelvinBoltzmann
 
 
@@ -179,6 +185,8 @@ def AobForceController_(T):
             state = context.get_discrete_state_vector().CopyToVector()
             y = self._measured_force.Eval(context)[0]
             r = self._desired_force.Eval(context)[0]
+            if T is float and not (math.isfinite(y) and math.isfinite(r)):
+                require_finite_signals(context.get_time(), measured_force=y, desired_force=r)
             n = self._n
             new = np.array(state)
             if T is not float:

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import math
+
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from drake_aob.design.stiffness_estimation import StiffnessEstimator
+from drake_aob.errors import require_finite_signals
 
 
 @TemplateSystem.define("StiffnessEstimatorSystem_")
@@ -69,6 +72,8 @@ def StiffnessEstimatorSystem_(T):
         def _update(self, context, discrete_state):
             deformation = self.contact_height - self._tool_tip_state.Eval(context)[2]
             force = self._measured_force.Eval(context)[0]
+            if T is float and not math.isfinite(force):
+                require_finite_signals(context.get_time(), measured_force=force)
             state = context.get_discrete_state_vector().CopyToVector()
             discrete_state.set_value(self.estimator.update(state, deformation, force))
 
