@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -171,3 +174,17 @@ def test_bad_scenarios_are_rejected_naming_the_field(tmp_path, text, error, mess
     path.write_text(text)
     with pytest.raises(error, match=message):
         build_closed_loop(load_scenario(path, defaults=preset("breathing")))
+
+
+@pytest.mark.parametrize(
+    "path", sorted(Path("examples/scenarios").glob("*.yaml")), ids=lambda path: path.stem
+)
+def test_example_scenarios_load_onto_their_preset_and_build(path):
+    # Each file names its command, `drake-aob simulate PRESET --scenario FILE`, in a comment.
+    command = re.search(
+        r"drake-aob simulate (\w+) --scenario " + re.escape(str(path)), path.read_text()
+    )
+    assert command, f"{path} does not name its drake-aob simulate command"
+    scenario = load_scenario(path, preset(command.group(1)))
+    assert dump_scenario(scenario) != dump_scenario(preset(command.group(1)))  # it overrides
+    build_closed_loop(scenario)  # and what it overrides builds (a bad field raises)
