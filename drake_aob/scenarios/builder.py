@@ -398,30 +398,22 @@ def _add_rate_sources(builder, scenario: Scenario, motion, aob, systems) -> None
     """Respiration and heart rates for the periodic AOB: known (ventilator, ECG), true or
     estimated."""
     T = scenario.sample_period
-    if scenario.controller.periodic.rates == "true":
-        respiration = builder.AddNamedSystem(
-            "ventilator", ConstantVectorSource([known_rates(scenario)["respiration"]])
-        )
-        respiration_port = respiration.get_output_port()
-        systems["heart_rate_source"] = heart = builder.AddNamedSystem(
-            "true_heart_rate", TrueHeartRate(motion)
-        )
-        heart_port = heart.get_output_port()
-    elif scenario.controller.periodic.rates == "known":
+    mode = scenario.controller.periodic.rates
+    if mode in ("known", "true"):
         rates = known_rates(scenario)
         respiration = builder.AddNamedSystem(
             "ventilator", ConstantVectorSource([rates["respiration"]])
         )
         respiration_port = respiration.get_output_port()
-        if isinstance(motion, HeartMotion):
-            systems["heart_rate_source"] = heart = builder.AddNamedSystem(
-                "ecg", EcgHeartRate(motion, rates["respiration"], T)
-            )
+        if mode == "true":
+            heart = builder.AddNamedSystem("true_heart_rate", TrueHeartRate(motion))
+        elif isinstance(motion, HeartMotion):
+            heart = builder.AddNamedSystem("ecg", EcgHeartRate(motion, rates["respiration"], T))
         else:
             heart = builder.AddNamedSystem(
                 "heart_rate_setting", ConstantVectorSource([rates["heart"]])
             )
-            systems["heart_rate_source"] = heart
+        systems["heart_rate_source"] = heart
         heart_port = heart.get_output_port()
     else:
         prior = initial_rates(scenario)
