@@ -213,6 +213,17 @@ class HeartMotion(SurfaceMotion):
         )
 
 
+#: Seconds over which a looped recording cross-fades from its end into its start.
+LOOP_BLEND = 1.0
+#: Grid on which recordings are resampled for filtering and looping, s.
+PLAYBACK_STEP = 1e-3
+
+
+def _smootherstep(fraction: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``6 t^5 - 15 t^4 + 10 t^3``: 0 to 1 with zero first and second derivatives at both ends."""
+    return fraction**3 * (fraction * (6.0 * fraction - 15.0) + 10.0)
+
+
 @dataclass(frozen=True)
 class RecordedMotion(SurfaceMotion):
     """Playback of a recorded surface trajectory, smoothly interpolated.
@@ -224,16 +235,20 @@ class RecordedMotion(SurfaceMotion):
     height : ndarray
         Surface height samples, m.
     end : {"loop", "hold"}
-        After the last sample: start again (the end joined to the start by the spline) or hold
-        the last height.
+        After the last sample: start again, or hold the last height.
     lowpass_hz : float or None
         Zero-phase 2nd-order Butterworth low-pass applied (on a 1 kHz resampling) before
         playback, e.g. 5 Hz as the paper's bandwidth; None keeps the recording as is.
     source : str
         File name, for messages.
 
-    The displacement is relative to the first sample; a cubic spline gives continuous position
-    and velocity.
+    The displacement is relative to the first sample played; a cubic spline gives continuous
+    position and velocity. A recording's end does not meet its start, and joining them directly
+    puts a step into the motion that the loop would see as an impact (a 1.7 m/s spike in the
+    phantom recording). A looped recording therefore cross-fades: over its first ``LOOP_BLEND``
+    seconds (at most a tenth of the record) it passes smoothly (a C2 smootherstep) from the
+    record's last second into its first, and its period is the record's duration minus that
+    second. ``end="hold"`` plays the record as it is.
     """
 
     time: NDArray[np.float64]
@@ -252,21 +267,30 @@ class RecordedMotion(SurfaceMotion):
             raise InvalidParameterError("end", self.end, "'loop' or 'hold'")
         time = time - time[0]
         displacement = height - height[0]
+        if self.lowpass_hz is not None or self.end == "loop":
+            grid = np.arange(0.0, time[-1], PLAYBACK_STEP)
+            displacement = CubicSpline(time, displacement)(grid)
+            time = grid
         if self.lowpass_hz is not None:
             require_positive("lowpass_hz", self.lowpass_hz, "Hz")
-            grid = np.arange(0.0, time[-1], 1e-3)
-            resampled = CubicSpline(time, displacement)(grid)
-            if 2 * self.lowpass_hz >= 1e3:
+            if 2 * self.lowpass_hz >= 1.0 / PLAYBACK_STEP:
                 raise InvalidParameterError("lowpass_hz", self.lowpass_hz, "< 500 Hz")
-            sections = butter(2, self.lowpass_hz, fs=1e3, output="sos")
-            time, displacement = grid, sosfiltfilt(sections, resampled)
-            displacement = displacement - displacement[0]
+            sections = butter(2, self.lowpass_hz, fs=1.0 / PLAYBACK_STEP, output="sos")
+            displacement = sosfiltfilt(sections, displacement)
         if self.end == "loop":
-            period = time[-1] + (time[-1] - time[-2])
-            closed_time = np.append(time, period)
-            closed = np.append(displacement, displacement[0])
-            spline = CubicSpline(closed_time, closed, bc_type="periodic")
+            blend = max(2, round(min(LOOP_BLEND, 0.1 * time[-1]) / PLAYBACK_STEP))
+            period_samples = time.size - blend
+            weight = _smootherstep(np.arange(blend) / blend)
+            looped = displacement[:period_samples].copy()
+            looped[:blend] = weight * displacement[:blend] + (1.0 - weight) * (
+                displacement[period_samples:]
+            )
+            looped -= looped[0]
+            period = period_samples * PLAYBACK_STEP
+            closed_time = np.append(time[:period_samples], period)
+            spline = CubicSpline(closed_time, np.append(looped, looped[0]), bc_type="periodic")
         else:
+            displacement = displacement - displacement[0]
             period = time[-1]
             spline = CubicSpline(time, displacement, bc_type="clamped")
         object.__setattr__(self, "_spline", spline)

@@ -68,7 +68,13 @@ def test_recorded_motion_interpolates_loops_and_holds(tmp_path):
     time = np.linspace(0.0, 2.0, 201)
     height = 0.003 * np.sin(2 * np.pi * 0.5 * time)
     looped = RecordedMotion(time, height, end="loop")
-    assert looped.surface_state(0.505)[0] == pytest.approx(0.003 * np.sin(np.pi * 0.505), abs=1e-6)
+    # The loop cross-fades over its first 0.2 s (a tenth of the record) from the record at
+    # t = 1.8 s, where it starts, so later samples are the record less that first height.
+    start = 0.003 * np.sin(np.pi * (2.0 - 0.2))
+    assert looped.duration == pytest.approx(1.8)
+    assert looped.surface_state(0.505)[0] == pytest.approx(
+        0.003 * np.sin(np.pi * 0.505) - start, abs=1e-6
+    )
     assert looped.surface_state(looped.duration + 0.3)[0] == pytest.approx(
         looped.surface_state(0.3)[0]
     )
@@ -82,6 +88,19 @@ def test_recorded_motion_interpolates_loops_and_holds(tmp_path):
     )
     read = read_motion_csv(path)
     assert read.surface_state(0.505)[0] == pytest.approx(looped.surface_state(0.505)[0])
+
+
+def test_a_looped_recording_has_no_seam():
+    # A record whose end is far from its start (a ramp): joined directly, the loop would jump.
+    time = np.arange(0.0, 10.0, 0.02)
+    height = 0.002 * np.sin(2 * np.pi * 1.3 * time) + 1e-4 * time
+    motion = RecordedMotion(time, height, end="loop", lowpass_hz=5.0)
+    grid = np.arange(0.0, 2 * motion.duration, 1e-3)
+    displacement, rate = motion.sample(grid)
+    # The largest step and rate stay those of the 1.3 Hz wave (2 mm: 16 mm/s).
+    assert np.max(np.abs(np.diff(displacement))) < 2e-5
+    assert np.max(np.abs(rate)) < 0.02
+    assert np.max(np.abs(np.gradient(rate, 1e-3))) < 0.3
 
 
 def test_lowpass_removes_content_above_the_cutoff():

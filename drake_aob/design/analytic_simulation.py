@@ -5,7 +5,8 @@ surface motion entering as the input-equivalent disturbance ``d = z_s'' + kv z_s
 displacement shifts the deformation, and ``u = x'' + kv x'``). A 20 s run takes a fraction of a
 second, so tuning searches can afford hundreds; the Drake simulation of the same design
 (:mod:`drake_aob.scenarios.experiment`) agrees with it closely (the heart-motion compensation of
-the paper's design is 50.9 % here and 51.4 % in Drake).
+the paper's design is 50.9 % here and 51.4 % in Drake). With a surface-motion feed-forward the
+tool's penetration coordinate it reads is the penetration minus the surface displacement.
 """
 
 from __future__ import annotations
@@ -15,6 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from drake_aob.design.active_observer import ActiveObserverDesign, AobController
+from drake_aob.design.motion_feedforward import FeedforwardController, MotionFeedforward
+from drake_aob.design.plant import ContactPlant
 from drake_aob.errors import require_non_negative, require_positive
 from drake_aob.motion import SurfaceMotion
 
@@ -27,12 +30,15 @@ class AnalyticRun:
         time: s.
         force: N.
         compensation_ratio: ``1 - p2p(force error) / p2p(uncontrolled error)`` from
-            ``metrics_start``, the uncontrolled error being ``beta`` times the surface motion.
+            ``metrics_start``, the uncontrolled error being the real tissue's force under the
+            surface motion with the tool held.
+        compensation_ratio_rms: the same with RMS errors.
     """
 
     time: np.ndarray
     force: np.ndarray
     compensation_ratio: float
+    compensation_ratio_rms: float
 
 
 def simulate_analytic(
@@ -44,11 +50,16 @@ def simulate_analytic(
     desired_force: float = 2.0,
     noise_std: float = 0.02,
     seed: int = 0,
+    feedforward: MotionFeedforward | None = None,
+    real_plant: ContactPlant | None = None,
 ) -> AnalyticRun:
-    """Run ``design`` in closed loop with its nominal plant against ``motion``."""
+    """Run ``design`` (with its ``feedforward``) in closed loop against ``motion``.
+
+    The plant is ``real_plant`` (default: the design's nominal plant).
+    """
     require_positive("duration", duration, "s")
     require_non_negative("noise_std", noise_std, "N")
-    plant = design.plant
+    plant = real_plant or design.plant
     discrete = plant.discrete
     T = plant.sample_period
     count = round(duration / T)
@@ -57,14 +68,29 @@ def simulate_analytic(
     disturbance = np.gradient(rate, T) + plant.velocity_gain * rate
     noise = noise_std * np.random.default_rng(seed).standard_normal(count)
     controller = AobController(design)
+    tracker = FeedforwardController(feedforward) if feedforward is not None else None
     state = np.zeros(discrete.num_states)
+    # The uncontrolled reference: the tissue's force under the motion alone.
+    reference_state = np.zeros(discrete.num_states)
     u = 0.0
     force = np.empty(count)
+    uncontrolled = np.empty(count)
     for k in range(count):
         state = discrete.Phi @ state + discrete.Gamma * (u + disturbance[k])
+        reference_state = discrete.Phi @ reference_state + discrete.Gamma * disturbance[k]
         force[k] = discrete.C @ state
-        u = controller.step(force[k] + noise[k], desired_force)
+        uncontrolled[k] = discrete.C @ reference_state
+        measured = force[k] + noise[k]
+        u = controller.step(measured, desired_force)
+        if tracker is not None:
+            penetration = discrete.C_penetration @ state
+            u += tracker.step(measured, penetration - displacement[k])
     window = time >= metrics_start
-    controlled = np.ptp(force[window] - desired_force)
-    uncontrolled = plant.tissue.beta * np.ptp(displacement[window])
-    return AnalyticRun(time, force, float(1.0 - controlled / uncontrolled))
+    error = force[window] - desired_force
+    reference = uncontrolled[window] - uncontrolled[window].mean()
+    return AnalyticRun(
+        time,
+        force,
+        float(1.0 - np.ptp(error) / np.ptp(reference)),
+        float(1.0 - np.sqrt(np.mean(error**2)) / np.sqrt(np.mean(reference**2))),
+    )

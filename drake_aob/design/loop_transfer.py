@@ -38,6 +38,9 @@ from scipy.linalg import schur
 from scipy.optimize import brentq
 
 from drake_aob.design.active_observer import ActiveObserverDesign, linear_step_matrices
+from drake_aob.design.motion_feedforward import FEEDFORWARD as FEEDFORWARD_INDEX
+from drake_aob.design.motion_feedforward import NUM_STATES as NUM_FEEDFORWARD_STATES
+from drake_aob.design.motion_feedforward import MotionFeedforward, feedforward_step_matrices
 from drake_aob.design.plant import ContactPlant, DiscretePlant
 
 FloatArray = NDArray[np.float64]
@@ -104,12 +107,18 @@ class DiscreteStateSpace:
 
 
 def loop_transfer_function(
-    design: ActiveObserverDesign, real_plant: ContactPlant | DiscretePlant | None = None
+    design: ActiveObserverDesign,
+    real_plant: ContactPlant | DiscretePlant | None = None,
+    feedforward: MotionFeedforward | None = None,
 ) -> DiscreteStateSpace:
     """State space of the LTF ``v -> Y`` for ``design`` in a loop with ``real_plant``.
 
     ``real_plant`` defaults to the nominal plant (Eq. 23); another one gives Eq. 27. A strictly
     proper :class:`DiscretePlant` of any order (e.g. from a Drake linearisation) is accepted.
+    With a surface-motion ``feedforward`` (:mod:`drake_aob.design.motion_feedforward`) its path
+    from the measured force and the tool's penetration to ``u`` is part of the loop, as it is
+    in the simulator: ``u = u_AOB + u_ff`` (the AOB predicts with its own ``u_AOB``), and the
+    plant must give its penetration (``C_penetration``).
     """
     if real_plant is None:
         real_plant = design.plant
@@ -121,14 +130,30 @@ def loop_transfer_function(
     M, N = linear_step_matrices(design)
     from_force = N[:, 0]
     n_plant, n_controller = plant.num_states, M.shape[0]
-    A = np.zeros((n_plant + n_controller, n_plant + n_controller))
+    n_feedforward = 0 if feedforward is None else NUM_FEEDFORWARD_STATES
+    size = n_plant + n_controller + n_feedforward
+    A = np.zeros((size, size))
     A[:n_plant, :n_plant] = plant.Phi
     # s_k reads y_k = C x_k = C (Phi x_{k-1} + Gamma v_{k-1}).
-    A[n_plant:, :n_plant] = np.outer(from_force, plant.C @ plant.Phi)
-    A[n_plant:, n_plant:] = M
-    B = np.concatenate([plant.Gamma, from_force * (plant.C @ plant.Gamma)])
-    output = np.zeros(n_plant + n_controller)
-    output[-1] = -1.0  # Y = -u: the loop closes as v = -Y
+    force_row, force_input = plant.C @ plant.Phi, plant.C @ plant.Gamma
+    controller = slice(n_plant, n_plant + n_controller)
+    A[controller, :n_plant] = np.outer(from_force, force_row)
+    A[controller, controller] = M
+    B = np.zeros(size)
+    B[:n_plant] = plant.Gamma
+    B[controller] = from_force * force_input
+    output = np.zeros(size)
+    output[n_plant + n_controller - 1] = -1.0  # Y = -u: the loop closes as v = -Y
+    if feedforward is not None:
+        if plant.C_penetration is None:
+            raise ValueError("the feed-forward loop needs the plant's penetration output")
+        M_ff, N_ff = feedforward_step_matrices(feedforward)
+        path = slice(n_plant + n_controller, size)
+        penetration_row = plant.C_penetration @ plant.Phi
+        A[path, :n_plant] = np.outer(N_ff[:, 0], force_row) + np.outer(N_ff[:, 1], penetration_row)
+        A[path, path] = M_ff
+        B[path] = N_ff[:, 0] * force_input + N_ff[:, 1] * (plant.C_penetration @ plant.Gamma)
+        output[n_plant + n_controller + FEEDFORWARD_INDEX] = -1.0
     return DiscreteStateSpace(A, B, output, 0.0, design.plant.sample_period)
 
 
@@ -249,6 +274,10 @@ def stability_margins(
     )
 
 
-def design_margins(design: ActiveObserverDesign, real_plant: ContactPlant | None = None) -> Margins:
-    """Margins of ``design`` in a loop with ``real_plant`` (nominal by default)."""
-    return stability_margins(loop_transfer_function(design, real_plant))
+def design_margins(
+    design: ActiveObserverDesign,
+    real_plant: ContactPlant | None = None,
+    feedforward: MotionFeedforward | None = None,
+) -> Margins:
+    """Margins of ``design`` (with its ``feedforward``) in a loop with ``real_plant``."""
+    return stability_margins(loop_transfer_function(design, real_plant, feedforward))

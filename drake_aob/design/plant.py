@@ -31,12 +31,18 @@ DEFAULT_SAMPLE_PERIOD = 1e-3
 
 @dataclass(frozen=True)
 class DiscretePlant:
-    """``x_k = Phi x_{k-1} + Gamma u_{k-1}``, ``y_k = C x_k`` at period ``sample_period``."""
+    """``x_k = Phi x_{k-1} + Gamma u_{k-1}``, ``y_k = C x_k`` at period ``sample_period``.
+
+    ``C_penetration``, when known, gives the tool's penetration ``C_penetration @ x_k`` (m): the
+    second measurement of the surface-motion feed-forward
+    (:mod:`drake_aob.design.motion_feedforward`).
+    """
 
     Phi: FloatArray
     Gamma: FloatArray
     C: FloatArray
     sample_period: float
+    C_penetration: FloatArray | None = None
 
     @property
     def num_states(self) -> int:
@@ -96,6 +102,17 @@ class ContactPlant:
         C = np.array([1.0, 0.0, 0.0])
         return A, B, C
 
+    def penetration_output(self) -> FloatArray:
+        """Row ``c`` with ``c @ state`` the penetration (m) in the OCF state of Eqs. 12-13.
+
+        The penetration obeys ``x'' + kv x' = u``: its Markov parameters ``c A^k B`` are 0, 1,
+        -kv, which fix ``c`` on the controllable realisation.
+        """
+        A, B, _ = self.observable_canonical_form()
+        controllability = np.column_stack([B, A @ B, A @ A @ B])
+        markov = np.array([0.0, 1.0, -self.velocity_gain])
+        return np.linalg.solve(controllability.T, markov)
+
     @cached_property
     def discrete(self) -> DiscretePlant:
         """Zero-order-hold discretisation at ``sample_period`` (Eq. 14)."""
@@ -105,7 +122,13 @@ class ContactPlant:
         block[:n, :n] = A
         block[:n, n] = B
         exponential = expm(block * self.sample_period)
-        return DiscretePlant(exponential[:n, :n], exponential[:n, n], C, self.sample_period)
+        return DiscretePlant(
+            exponential[:n, :n],
+            exponential[:n, n],
+            C,
+            self.sample_period,
+            self.penetration_output(),
+        )
 
     def with_tissue(self, tissue: KelvinBoltzmann) -> ContactPlant:
         """The same robot axis in contact with another tissue."""
