@@ -38,7 +38,11 @@ class CsvColumns:
 
 
 def read_csv_columns(
-    path: str | Path, columns: Sequence[str | tuple[str, ...]], description: str
+    path: str | Path,
+    columns: Sequence[str | tuple[str, ...]],
+    description: str,
+    *,
+    optional: Sequence[str] = (),
 ) -> CsvColumns:
     """Read the named columns of a CSV file as floats.
 
@@ -51,6 +55,8 @@ def read_csv_columns(
         read (e.g. ``("z", "z_mm")``).
     description : str
         What the columns mean, for the missing-column message (``"t [s], x [m], f [N]"``).
+    optional : sequence of str
+        Columns read when the header has them (and checked as strictly as the others).
     """
     source = str(path)
     try:
@@ -79,6 +85,7 @@ def read_csv_columns(
                 f"line {reader.line_num}: header lacks column(s) {', '.join(missing)} "
                 f"(found {', '.join(repr(n) for n in names)}; need {description})",
             )
+        chosen += [name for name in optional if name in names and name not in chosen]
         indices = [names.index(name) for name in chosen]
         rows: list[list[float]] = []
         lines: list[int] = []

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.interpolate import CubicSpline
+from scipy.interpolate import CubicSpline, PchipInterpolator
 from scipy.signal import butter, sosfiltfilt
 
 from drake_aob.data_files import check_increasing_time, read_csv_columns
@@ -54,6 +54,80 @@ class SurfaceMotion(abc.ABC):
         """Displacement and rate at an array of times (float)."""
         pairs = [self.surface_state(float(t)) for t in time]
         return np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
+
+    def rhythm(self) -> Rhythm | None:
+        """What an ECG and the ventilator would report of this motion (None: nothing)."""
+        return None
+
+
+@dataclass(frozen=True)
+class Rhythm:
+    """The heartbeat and respiration of a motion as monitors report them.
+
+    Attributes
+    ----------
+    r_peaks : ndarray or None
+        R-peak times of one period of the motion, s (an ECG trigger).
+    heart_rate : (times, Hz) or None
+        A recorded heart-rate channel.
+    respiration_rate : (times, Hz) or None
+        The ventilator's respiration rate (a channel, or derived from breath onsets).
+    period : float
+        The motion repeats after this many seconds (inf: it does not).
+    initial_heart_rate, initial_respiration_rate : float
+        Hz, what is known at t = 0 (the first RR interval, the ventilator setting).
+    """
+
+    r_peaks: NDArray[np.float64] | None = None
+    heart_rate: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+    respiration_rate: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+    period: float = math.inf
+    initial_heart_rate: float = math.nan
+    initial_respiration_rate: float = math.nan
+
+    @property
+    def has_heart(self) -> bool:
+        return self.r_peaks is not None or self.heart_rate is not None
+
+    @property
+    def has_respiration(self) -> bool:
+        return self.respiration_rate is not None
+
+    def local_time(self, time: float) -> float:
+        return math.fmod(time, self.period) if math.isfinite(self.period) else time
+
+    def beats_completed(self, time: float) -> int:
+        """R-peaks up to ``time`` (the peak at t = 0 not counted)."""
+        peaks = self.r_peaks
+        if peaks is None:
+            raise InvalidParameterError("rhythm", "no R-peaks", "a motion with R-peak times")
+        if math.isfinite(self.period):
+            cycles, local = divmod(time, self.period)
+            return int(cycles) * peaks.size + int(np.searchsorted(peaks, local, side="right"))
+        return int(np.searchsorted(peaks, time, side="right"))
+
+    @staticmethod
+    def channel_value(channel: tuple[NDArray[np.float64], NDArray[np.float64]], time: float):
+        times, values = channel
+        return float(np.interp(time, times, values))
+
+
+def onsets_to_rate(
+    onsets: NDArray[np.float64], end: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """A causal rate channel from event times: ``1/interval`` from the end of each interval.
+
+    A monitor knows a cycle's rate when the cycle has ended; before the second event the first
+    interval's rate is used (the setting a user would type).
+    """
+    intervals = np.diff(onsets)
+    if intervals.size == 0:
+        raise InvalidParameterError("events", onsets.size, "at least two onsets")
+    rates = 1.0 / intervals
+    times = np.concatenate([[0.0], onsets[1:], [end]])
+    values = np.concatenate([[rates[0]], rates, [rates[-1]]])
+    # Steps, not ramps: each value holds from its onset to the next.
+    return np.repeat(times, 2)[1:-1], np.repeat(values[:-1], 2)
 
 
 @dataclass(frozen=True)
@@ -204,6 +278,10 @@ class HeartMotion(SurfaceMotion):
         velocity = (self._amplitudes * self._harmonics * rate) @ np.cos(angle)
         return displacement, velocity
 
+    def rhythm(self) -> Rhythm:
+        """The ECG sees a beat each time the heartbeat phase completes a cycle."""
+        return _HeartMotionRhythm(self)
+
     def max_frequency(self) -> float:
         """Highest frequency in the motion, Hz (without variability)."""
         rates = [self.heart_rate, *(step.rate for step in self.rate_steps)]
@@ -224,6 +302,22 @@ def _smootherstep(fraction: NDArray[np.float64]) -> NDArray[np.float64]:
     return fraction**3 * (fraction * (6.0 * fraction - 15.0) + 10.0)
 
 
+class _HeartMotionRhythm(Rhythm):
+    """The synthetic heart's beats: an R-peak each time its heartbeat phase completes a cycle."""
+
+    def __init__(self, motion: HeartMotion) -> None:
+        super().__init__(
+            r_peaks=np.zeros(0),
+            respiration_rate=(np.array([0.0]), np.array([motion.respiration_rate])),
+            initial_heart_rate=motion.heart_rate,
+            initial_respiration_rate=motion.respiration_rate,
+        )
+        object.__setattr__(self, "motion", motion)
+
+    def beats_completed(self, time: float) -> int:
+        return math.floor(self.motion.heart_phase(time))
+
+
 @dataclass(frozen=True)
 class RecordedMotion(SurfaceMotion):
     """Playback of a recorded surface trajectory, smoothly interpolated.
@@ -241,6 +335,9 @@ class RecordedMotion(SurfaceMotion):
         playback, e.g. 5 Hz as the paper's bandwidth; None keeps the recording as is.
     source : str
         File name, for messages.
+    recorded_rhythm : Rhythm or None
+        R-peaks and rate channels recorded with the motion (times on the record's clock,
+        from its first sample).
 
     The displacement is relative to the first sample played; a cubic spline gives continuous
     position and velocity. A recording's end does not meet its start, and joining them directly
@@ -256,6 +353,7 @@ class RecordedMotion(SurfaceMotion):
     end: str = "loop"
     lowpass_hz: float | None = None
     source: str = "<data>"
+    recorded_rhythm: Rhythm | None = None
 
     def __post_init__(self) -> None:
         time = np.asarray(self.time, dtype=float)
@@ -282,8 +380,8 @@ class RecordedMotion(SurfaceMotion):
             period_samples = time.size - blend
             weight = _smootherstep(np.arange(blend) / blend)
             looped = displacement[:period_samples].copy()
-            looped[:blend] = weight * displacement[:blend] + (1.0 - weight) * (
-                displacement[period_samples:]
+            looped[:blend] = (
+                weight * displacement[:blend] + (1.0 - weight) * (displacement[period_samples:])
             )
             looped -= looped[0]
             period = period_samples * PLAYBACK_STEP
@@ -300,6 +398,23 @@ class RecordedMotion(SurfaceMotion):
     @property
     def duration(self) -> float:
         return self._period
+
+    def rhythm(self) -> Rhythm | None:
+        """The recorded rhythm, repeating with the loop (a looped record restarts its clock)."""
+        if self.recorded_rhythm is None:
+            return None
+        period = self._period if self.end == "loop" else math.inf
+        peaks = self.recorded_rhythm.r_peaks
+        if peaks is not None:
+            peaks = peaks[(peaks > 0.0) & (peaks < period)]
+        return Rhythm(
+            r_peaks=peaks,
+            heart_rate=self.recorded_rhythm.heart_rate,
+            respiration_rate=self.recorded_rhythm.respiration_rate,
+            period=period,
+            initial_heart_rate=self.recorded_rhythm.initial_heart_rate,
+            initial_respiration_rate=self.recorded_rhythm.initial_respiration_rate,
+        )
 
     def surface_state(self, time):
         if not isinstance(time, float | int):
@@ -324,18 +439,251 @@ class RecordedMotion(SurfaceMotion):
         return self._spline(local), rate
 
 
+#: Optional rhythm columns of a motion CSV.
+RHYTHM_COLUMNS = ("heart_rate", "respiration_rate", "r_peak", "ventilation_phase")
+
+
 def read_motion_csv(
     path: str | Path, *, end: str = "loop", lowpass_hz: float | None = None
 ) -> RecordedMotion:
     """Read a recorded surface trajectory: columns ``t`` (s) and ``z`` (m) or ``z_mm`` (mm).
 
+    Optional columns describe the rhythm, as monitors record it beside the motion:
+    ``heart_rate`` and ``respiration_rate`` (Hz), ``r_peak`` (1 on the samples of R-peaks, 0
+    elsewhere) and ``ventilation_phase`` (cycles, increasing from 0 to 1 over each breath and
+    wrapping at its onset).
+
     Raises
     ------
     InvalidDataError
-        Missing column, non-numeric or non-finite value, non-increasing time, too few samples.
+        Missing column, non-numeric or non-finite value, non-increasing time, too few samples,
+        a rhythm column out of range.
     """
-    table = read_csv_columns(path, ["t", ("z", "z_mm")], "t [s] and z [m] or z_mm [mm]")
+    table = read_csv_columns(
+        path, ["t", ("z", "z_mm")], "t [s] and z [m] or z_mm [mm]", optional=RHYTHM_COLUMNS
+    )
     time = table.values["t"]
     check_increasing_time(table.source, time, table.lines)
     height = table.values["z"] if "z" in table.values else 1e-3 * table.values["z_mm"]
-    return RecordedMotion(time, height, end=end, lowpass_hz=lowpass_hz, source=table.source)
+    rhythm = _read_rhythm(table.source, time - time[0], table.values, table.lines)
+    return RecordedMotion(
+        time, height, end=end, lowpass_hz=lowpass_hz, source=table.source, recorded_rhythm=rhythm
+    )
+
+
+def _read_rhythm(source: str, time, values, lines) -> Rhythm | None:
+    def check(name: str, low: float, high: float) -> NDArray[np.float64] | None:
+        if name not in values:
+            return None
+        column = values[name]
+        bad = np.flatnonzero((column < low) | (column > high))
+        if bad.size:
+            index = int(bad[0])
+            raise InvalidDataError(
+                source,
+                f"line {lines[index]}: column '{name}' value {column[index]:g} is outside "
+                f"[{low:g}, {high:g}]",
+            )
+        return column
+
+    heart = check("heart_rate", 0.1, 5.0)
+    respiration = check("respiration_rate", 0.02, 2.0)
+    peaks_column = check("r_peak", 0.0, 1.0)
+    phase = check("ventilation_phase", 0.0, 1.0)
+    if heart is None and respiration is None and peaks_column is None and phase is None:
+        return None
+    peaks = None
+    initial_heart = float(heart[0]) if heart is not None else math.nan
+    if peaks_column is not None:
+        peaks = time[peaks_column > 0.5]
+        if peaks.size < 2:
+            raise InvalidDataError(source, f"column 'r_peak' marks {peaks.size} R-peaks; need >= 2")
+        if math.isnan(initial_heart):
+            initial_heart = 1.0 / (peaks[1] - peaks[0])
+    respiration_channel = None
+    initial_respiration = math.nan
+    if respiration is not None:
+        respiration_channel = (time, respiration)
+        initial_respiration = float(respiration[0])
+    elif phase is not None:
+        onsets = time[1:][np.diff(phase) < -0.5]
+        if onsets.size < 2:
+            raise InvalidDataError(
+                source, f"column 'ventilation_phase' wraps {onsets.size} times; need >= 2 breaths"
+            )
+        respiration_channel = onsets_to_rate(onsets, float(time[-1]))
+        initial_respiration = float(respiration_channel[1][0])
+    return Rhythm(
+        r_peaks=peaks,
+        heart_rate=(time, heart) if heart is not None else None,
+        respiration_rate=respiration_channel,
+        initial_heart_rate=initial_heart,
+        initial_respiration_rate=initial_respiration,
+    )
+
+
+@dataclass(frozen=True)
+class RealisticHeartMotion(SurfaceMotion):
+    """A beating-heart surface motion with the irregularity of recorded motion, from a seed.
+
+    The synthetic :class:`HeartMotion` repeats its beats exactly; recorded motion does not
+    (``examples/data/heart_invivo_poi.csv``: beat amplitudes vary by about 30 %, RR intervals
+    and beat shape from beat to beat). This generator draws, for one seed:
+
+    * **beat times** from a heart rate modulated by respiratory sinus arrhythmia (at the
+      breathing rate), a low-frequency (Mayer-wave, 0.1 Hz) oscillation and independent
+      beat-to-beat jitter, the three components of short-term heart-rate variability
+      (Task Force of the ESC and NASPE, "Heart rate variability: standards of measurement,
+      physiological interpretation and clinical use", Circulation 93(5), 1996: the HF band
+      0.15-0.4 Hz is respiratory, the LF band 0.04-0.15 Hz baroreflex);
+    * **each beat's shape** from a harmonic template whose amplitude (``beat_amplitude_cv``)
+      and harmonic phases (``beat_shape_jitter``) vary from beat to beat, interpolated smoothly
+      across beats (the beat phase is a monotone cubic of the beat times, so the motion and its
+      velocity stay continuous);
+    * **respiration** at the ventilator's rate with a breath-to-breath depth variation
+      (``breath_depth_cv``), which also moves the heart's baseline and modulates the heartbeat's
+      amplitude (``respiratory_modulation``: the heart sits deeper in the chest at inspiration;
+      Ginhoux et al., IEEE T-RO 21(1), 2005, treat the two as coupled);
+    * **tracking noise**, white, at the tracker's ``sample_rate``.
+
+    The default amplitudes (respiration 0.6 and 0.15 mm on two harmonics, heartbeat 0.6, 0.4,
+    0.25 and 0.1 mm on four) give about 3 mm peak to peak after the 5 Hz low-pass, as the
+    shipped in-vivo recording (Zhang et al., IEEE SPL 29, 2022); the default rates are that
+    recording's (0.25 and 1.25 Hz). The variability magnitudes are chosen, not fitted: 3 % RSA,
+    2 % LF and 2 % beat-to-beat jitter of the rate, 10 % beat amplitude, 0.2 rad of harmonic
+    phase, 10 % breath depth, 15 % respiratory modulation and 0.1 mm tracking noise.
+
+    The motion is sampled like a recording (``sample_rate``, ``duration``) and played back as
+    one (:class:`RecordedMotion`, looped, low-passed at ``lowpass_hz``); its R-peaks (the beat
+    onsets) and the ventilator's rate are its :meth:`rhythm`.
+
+    Parameters
+    ----------
+    seed : int
+    duration : float
+        s of motion drawn (the playback loops after it).
+    heart_rate, respiration_rate : float
+        Mean rates, Hz.
+    """
+
+    seed: int = 0
+    duration: float = 60.0
+    heart_rate: float = 1.25
+    respiration_rate: float = 0.25
+    respiratory_sinus_arrhythmia: float = 0.03
+    low_frequency_variability: float = 0.02
+    low_frequency: float = 0.1
+    beat_jitter: float = 0.02
+    heart_amplitudes: tuple[float, ...] = (0.6e-3, 0.4e-3, 0.25e-3, 0.1e-3)
+    heart_phases: tuple[float, ...] = (0.0, 1.9, 2.7, 3.5)
+    beat_amplitude_cv: float = 0.10
+    beat_shape_jitter: float = 0.2
+    respiration_amplitudes: tuple[float, ...] = (0.6e-3, 0.15e-3)
+    breath_depth_cv: float = 0.10
+    respiratory_modulation: float = 0.15
+    tracking_noise: float = 0.1e-3
+    sample_rate: float = 100.0
+    lowpass_hz: float | None = 5.0
+
+    def __post_init__(self) -> None:
+        require_positive("duration", self.duration, "s")
+        require_positive("heart_rate", self.heart_rate, "Hz")
+        require_positive("respiration_rate", self.respiration_rate, "Hz")
+        require_positive("sample_rate", self.sample_rate, "Hz")
+        for name in (
+            "respiratory_sinus_arrhythmia",
+            "low_frequency_variability",
+            "beat_jitter",
+            "beat_amplitude_cv",
+            "breath_depth_cv",
+            "respiratory_modulation",
+        ):
+            value = getattr(self, name)
+            if not 0.0 <= value < 0.5:
+                raise InvalidParameterError(name, value, "in [0, 0.5)")
+        require_non_negative("beat_shape_jitter", self.beat_shape_jitter, "rad")
+        require_non_negative("tracking_noise", self.tracking_noise, "m")
+        if len(self.heart_phases) < len(self.heart_amplitudes):
+            raise InvalidParameterError(
+                "heart_phases", len(self.heart_phases), f">= {len(self.heart_amplitudes)} entries"
+            )
+        time, height, beats = self._draw()
+        playback = RecordedMotion(
+            time,
+            height,
+            end="loop",
+            lowpass_hz=self.lowpass_hz,
+            source=f"realistic seed {self.seed}",
+        )
+        object.__setattr__(self, "_playback", playback)
+        object.__setattr__(self, "_beats", beats)
+
+    def _draw(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        rng = np.random.default_rng([self.seed, 20261215])
+        # Beat onsets: each RR interval from the rate at its start.
+        phase_rsa, phase_lf = rng.uniform(0.0, TWO_PI, 2)
+        beats = [0.0]
+        while beats[-1] < self.duration + 2.0:
+            t = beats[-1]
+            rate = self.heart_rate * (
+                1.0
+                + self.respiratory_sinus_arrhythmia
+                * math.sin(TWO_PI * self.respiration_rate * t + phase_rsa)
+                + self.low_frequency_variability
+                * math.sin(TWO_PI * self.low_frequency * t + phase_lf)
+                + self.beat_jitter * rng.standard_normal()
+            )
+            beats.append(t + 1.0 / max(rate, 0.2 * self.heart_rate))
+        beats = np.array(beats)
+        time = np.arange(0.0, self.duration, 1.0 / self.sample_rate)
+        # Beat phase (cycles): a monotone C1 interpolation of the onsets.
+        beat_phase = PchipInterpolator(beats, np.arange(beats.size, dtype=float))(time)
+        harmonics = len(self.heart_amplitudes)
+        per_beat_amplitude = 1.0 + self.beat_amplitude_cv * rng.standard_normal(beats.size)
+        per_beat_phase = self.beat_shape_jitter * rng.standard_normal((beats.size, harmonics))
+        index = np.arange(beats.size, dtype=float)
+        amplitude = CubicSpline(index, per_beat_amplitude)(beat_phase)
+        shape_phase = CubicSpline(index, per_beat_phase)(beat_phase)
+        order = np.arange(1, harmonics + 1)
+        angles = TWO_PI * np.outer(beat_phase, order) + np.asarray(self.heart_phases[:harmonics])
+        heartbeat = amplitude * (np.sin(angles + shape_phase) @ np.asarray(self.heart_amplitudes))
+        # Respiration with a depth per breath, interpolated smoothly over breaths.
+        breaths = self.respiration_rate * time
+        depth_count = int(breaths[-1]) + 3
+        depth = 1.0 + self.breath_depth_cv * rng.standard_normal(depth_count)
+        depth = CubicSpline(np.arange(depth_count, dtype=float), depth)(breaths)
+        respiration = np.zeros_like(time)
+        for k, value in enumerate(self.respiration_amplitudes, start=1):
+            respiration += value * np.sin(TWO_PI * k * breaths)
+        respiration *= depth
+        scale = max(self.respiration_amplitudes, default=0.0) or 1.0
+        modulation = 1.0 + self.respiratory_modulation * respiration / scale
+        noise = self.tracking_noise * rng.standard_normal(time.size)
+        return time, respiration + modulation * heartbeat + noise, beats[beats < self.duration]
+
+    def surface_state(self, time):
+        return self._playback.surface_state(time)
+
+    def sample(self, time):
+        return self._playback.sample(time)
+
+    @property
+    def duration_played(self) -> float:
+        """Period of the looped playback, s."""
+        return self._playback.duration
+
+    @property
+    def beat_times(self) -> NDArray[np.float64]:
+        """R-peak times (the beat onsets), s."""
+        return self._beats
+
+    def rhythm(self) -> Rhythm:
+        period = self._playback.duration
+        peaks = self._beats[(self._beats > 0.0) & (self._beats < period)]
+        return Rhythm(
+            r_peaks=peaks,
+            respiration_rate=(np.array([0.0]), np.array([self.respiration_rate])),
+            period=period,
+            initial_heart_rate=1.0 / (self._beats[1] - self._beats[0]),
+            initial_respiration_rate=self.respiration_rate,
+        )

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import (
+    Adder,
     ConstantVectorSource,
     FirstOrderLowPassFilter,
     LogVectorOutput,
@@ -37,14 +38,22 @@ from drake_aob.design.active_observer import (
     design_active_observer,
     poles_from_specification,
 )
+from drake_aob.design.motion_feedforward import (
+    FeedforwardTuning,
+    MotionFeedforward,
+    design_motion_feedforward,
+)
 from drake_aob.design.periodic import PeriodicTuning, design_periodic_aob
 from drake_aob.design.plant import ContactPlant
 from drake_aob.design.stiffness_estimation import StiffnessEstimator
 from drake_aob.errors import InvalidParameterError, require_positive
 from drake_aob.motion import (
+    RHYTHM_COLUMNS,
     Breathing,
     HeartMotion,
     RateStep,
+    RealisticHeartMotion,
+    Rhythm,
     StaticSurface,
     SurfaceMotion,
     read_motion_csv,
@@ -54,8 +63,14 @@ from drake_aob.systems.aob_controller import AobForceController, RedesignPolicy,
 from drake_aob.systems.arm import ARM_URDF, add_probe_arm, solve_tool_tip_position
 from drake_aob.systems.disturbance import DisturbanceSource
 from drake_aob.systems.force_sensor import ForceSensor
+from drake_aob.systems.motion_feedforward import SurfaceMotionFeedforward
 from drake_aob.systems.operational_space import OperationalSpaceController
-from drake_aob.systems.rates import EcgHeartRate, RateEstimatorSystem, TrueHeartRate
+from drake_aob.systems.rates import (
+    EcgHeartRate,
+    RateEstimatorSystem,
+    RecordedRate,
+    TrueHeartRate,
+)
 from drake_aob.systems.stiffness_estimator import StiffnessEstimatorSystem
 from drake_aob.systems.tissue_contact import TissueContactForce
 from drake_aob.tissue.contact import static_deformation
@@ -82,6 +97,8 @@ LOGGED_SIGNALS = {
     "state_estimate": ("aob", "state_estimate", 10),
     "stiffness_estimate": ("estimator", "stiffness_estimate", 10),
     "stiffness_variance": ("estimator", "stiffness_variance", 10),
+    "feedforward": ("feedforward", "feedforward", 10),
+    "surface_estimate": ("feedforward", "surface_estimate", 10),
 }
 
 
@@ -123,16 +140,26 @@ def surface_motion(scenario: Scenario) -> SurfaceMotion:
             or motion.respiration_rate,
             rate_steps=tuple(steps),
         )
+    if motion.kind == "realistic_heart":
+        return RealisticHeartMotion(
+            seed=scenario.seed if motion.seed is None else motion.seed,
+            duration=max(60.0, scenario.duration + 5.0),
+            heart_rate=motion.heart_rate,
+            respiration_rate=motion.respiration_rate,
+            lowpass_hz=motion.lowpass_hz or None,
+        )
     if motion.kind == "recorded":
         if not motion.file:
             raise InvalidParameterError("motion.file", motion.file, "a CSV file path")
         return read_motion_csv(motion.file, end=motion.end, lowpass_hz=motion.lowpass_hz or None)
     raise InvalidParameterError(
-        "motion.kind", motion.kind, "one of static, breathing, heart, recorded"
+        "motion.kind", motion.kind, "one of static, breathing, heart, realistic_heart, recorded"
     )
 
 
-def controller_design(scenario: Scenario) -> ActiveObserverDesign:
+def controller_design(
+    scenario: Scenario, motion: SurfaceMotion | None = None
+) -> ActiveObserverDesign:
     """The AOB design of the scenario (on its design tissue, not the simulated one).
 
     For ``aob_periodic`` the oscillators start at the known rates of the motion, or at the
@@ -151,7 +178,7 @@ def controller_design(scenario: Scenario) -> ActiveObserverDesign:
         )
         return design_periodic_aob(
             plant,
-            initial_rates(scenario),
+            initial_rates(scenario, motion or surface_motion(scenario)),
             poles=poles,
             covariances=Covariances(config.qx, periodic.qp, config.r),
             tuning=tuning,
@@ -162,14 +189,78 @@ def controller_design(scenario: Scenario) -> ActiveObserverDesign:
     return design_active_observer(plant, poles, Covariances(config.qx, config.qp, config.r))
 
 
-def known_rates(scenario: Scenario) -> dict[str, float]:
-    """The true respiration and heart rates at t = 0 (the ventilator setting and the ECG)."""
-    motion = scenario.motion
-    respiration = motion.frequency if motion.kind == "breathing" else motion.respiration_rate
-    return {"respiration": respiration, "heart": motion.heart_rate}
+def feedforward_design(scenario: Scenario) -> MotionFeedforward:
+    """The surface-motion feed-forward of the scenario, on its design tissue."""
+    config = scenario.controller
+    settings = config.feedforward
+    return design_motion_feedforward(
+        KelvinBoltzmann.from_parameters(dict(config.design_tissue)),
+        config.velocity_gain,
+        scenario.sample_period,
+        FeedforwardTuning(settings.jerk_psd, settings.force_noise_std, settings.contact_force),
+    )
 
 
-def initial_rates(scenario: Scenario) -> dict[str, float]:
+@dataclass(frozen=True)
+class KnownRates:
+    """Where known rates come from: constants, or the motion's rhythm (ECG, channels).
+
+    Attributes:
+        respiration: Hz, or a recorded (times, Hz) channel.
+        heart: Hz, or the motion's rhythm (R-peaks for an ECG, or a heart-rate channel).
+        initial: the rates at t = 0, Hz, by source.
+        period: the motion repeats after this many seconds (inf: never).
+    """
+
+    respiration: float | tuple[np.ndarray, np.ndarray]
+    heart: float | Rhythm
+    initial: dict[str, float]
+    period: float = math.inf
+
+
+def known_rate_sources(scenario: Scenario, motion: SurfaceMotion) -> KnownRates:
+    """The ventilator's and the ECG's rates for ``rates: known``, or an error naming the options.
+
+    Constant rates (``controller.periodic.heart_rate`` / ``respiration_rate``, the
+    ``--heart-rate`` / ``--respiration-rate`` flags) come first; then the motion's own rhythm:
+    the breathing frequency, the synthetic and realistic hearts' beats, a recording's rate
+    columns. Nothing is ever taken from the synthetic heart's defaults for another motion.
+    """
+    periodic = scenario.controller.periodic
+    rhythm = motion.rhythm()
+    respiration: float | tuple[np.ndarray, np.ndarray] | None = None
+    heart: float | Rhythm | None = None
+    initial: dict[str, float] = {}
+    if periodic.respiration_rate > 0.0:
+        respiration = initial["respiration"] = periodic.respiration_rate
+    elif isinstance(motion, Breathing):
+        respiration = initial["respiration"] = motion.frequency
+    elif rhythm is not None and rhythm.has_respiration:
+        respiration = rhythm.respiration_rate
+        initial["respiration"] = rhythm.initial_respiration_rate
+    if periodic.heart_rate > 0.0:
+        heart = initial["heart"] = periodic.heart_rate
+    elif rhythm is not None and rhythm.has_heart:
+        heart, initial["heart"] = rhythm, rhythm.initial_heart_rate
+    elif isinstance(motion, Breathing):
+        # Breathing has no heartbeat: the heart oscillators idle at a nominal 1 Hz.
+        heart = initial["heart"] = 1.0
+    missing = [
+        name for name, value in (("heart", heart), ("respiration", respiration)) if value is None
+    ]
+    if missing:
+        raise InvalidParameterError(
+            "controller.periodic.rates",
+            "known",
+            f"a known {' and '.join(missing)} rate: the motion file's columns "
+            f"({', '.join(RHYTHM_COLUMNS)}) or the flags --heart-rate HZ and "
+            "--respiration-rate HZ (or --rates estimated)",
+        )
+    period = rhythm.period if rhythm is not None else math.inf
+    return KnownRates(respiration, heart, initial, period)
+
+
+def initial_rates(scenario: Scenario, motion: SurfaceMotion) -> dict[str, float]:
     """Rates the periodic AOB starts from."""
     periodic = scenario.controller.periodic
     if periodic.rates not in RATE_MODES:
@@ -185,7 +276,7 @@ def initial_rates(scenario: Scenario) -> dict[str, float]:
         )
     if periodic.rates == "estimated":
         return {"respiration": periodic.prior_respiration_rate, "heart": periodic.prior_heart_rate}
-    return known_rates(scenario)
+    return known_rate_sources(scenario, motion).initial
 
 
 @dataclass
@@ -258,7 +349,7 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
     require_positive("desired_force", config.desired_force, "N")
     tissue_model = simulated_tissue(scenario)
     motion = surface_motion(scenario)
-    design = controller_design(scenario) if config.kind != "off" else None
+    design = controller_design(scenario, motion) if config.kind != "off" else None
     controlled = design is not None
 
     builder = DiagramBuilder()
@@ -339,11 +430,30 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
         systems["aob"] = aob = builder.AddNamedSystem(
             "aob_controller", AobForceController(design, redesign, retune)
         )
+        # The control applied: the AOB's, plus the surface-motion feed-forward when enabled.
+        applied = aob.GetOutputPort("control")
+        if config.feedforward.enabled:
+            systems["feedforward"] = feedforward = builder.AddNamedSystem(
+                "motion_feedforward", SurfaceMotionFeedforward(feedforward_design(scenario))
+            )
+            connect(
+                sensor.GetOutputPort("measured_force"),
+                feedforward.GetInputPort("measured_force"),
+            )
+            connect(
+                tissue.GetOutputPort("tool_tip_state"),
+                feedforward.GetInputPort("tool_tip_state"),
+            )
+            total = builder.AddNamedSystem("applied_control", Adder(2, 1))
+            connect(applied, total.get_input_port(0))
+            connect(feedforward.GetOutputPort("feedforward"), total.get_input_port(1))
+            applied = total.get_output_port()
+        systems["applied_control_port"] = applied
         if retune is not None:
             _add_rate_sources(builder, scenario, motion, aob, systems)
         connect(sensor.GetOutputPort("measured_force"), aob.GetInputPort("measured_force"))
         connect(desired.get_output_port(), aob.GetInputPort("desired_force"))
-        connect(aob.GetOutputPort("control"), osc.GetInputPort("force_command"))
+        connect(applied, osc.GetInputPort("force_command"))
         if scenario.estimator.enabled:
             nominal = design.plant.tissue
             estimator = StiffnessEstimator(
@@ -385,6 +495,7 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
         if f"{name}_port" in systems:
             loggers[name] = LogVectorOutput(systems.pop(f"{name}_port"), builder, 10 * T)
             loggers[name].set_name(f"log_{name}")
+    systems.pop("applied_control_port", None)
     if meshcat is not None:
         _add_visualization(builder, meshcat, disturbance, surface, tip_xy)
     diagram = builder.Build()
@@ -395,28 +506,35 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
 
 
 def _add_rate_sources(builder, scenario: Scenario, motion, aob, systems) -> None:
-    """Respiration and heart rates for the periodic AOB: known (ventilator, ECG), true or
-    estimated."""
+    """Respiration and heart rates for the periodic AOB: known (ventilator, ECG, recorded
+    channels), true or estimated."""
     T = scenario.sample_period
     mode = scenario.controller.periodic.rates
     if mode in ("known", "true"):
-        rates = known_rates(scenario)
-        respiration = builder.AddNamedSystem(
-            "ventilator", ConstantVectorSource([rates["respiration"]])
-        )
-        respiration_port = respiration.get_output_port()
+        known = known_rate_sources(scenario, motion)
+        if isinstance(known.respiration, float):
+            respiration = ConstantVectorSource([known.respiration])
+        else:
+            respiration = RecordedRate(known.respiration, known.period)
+        respiration_port = builder.AddNamedSystem("ventilator", respiration).get_output_port()
         if mode == "true":
             heart = builder.AddNamedSystem("true_heart_rate", TrueHeartRate(motion))
-        elif isinstance(motion, HeartMotion):
-            heart = builder.AddNamedSystem("ecg", EcgHeartRate(motion, rates["respiration"], T))
+        elif isinstance(known.heart, float):
+            heart = builder.AddNamedSystem(
+                "heart_rate_setting", ConstantVectorSource([known.heart])
+            )
+        elif known.heart.r_peaks is not None:
+            heart = builder.AddNamedSystem(
+                "ecg", EcgHeartRate(known.heart, known.initial["respiration"], T)
+            )
         else:
             heart = builder.AddNamedSystem(
-                "heart_rate_setting", ConstantVectorSource([rates["heart"]])
+                "heart_rate_monitor", RecordedRate(known.heart.heart_rate, known.period)
             )
         systems["heart_rate_source"] = heart
         heart_port = heart.get_output_port()
     else:
-        prior = initial_rates(scenario)
+        prior = initial_rates(scenario, motion)
         systems["rate_estimator"] = estimator = builder.AddNamedSystem(
             "rate_estimator",
             RateEstimatorSystem(
@@ -430,7 +548,7 @@ def _add_rate_sources(builder, scenario: Scenario, motion, aob, systems) -> None
             systems["sensor"].GetOutputPort("measured_force"),
             estimator.GetInputPort("measured_force"),
         )
-        builder.Connect(aob.GetOutputPort("control"), estimator.GetInputPort("control"))
+        builder.Connect(systems["applied_control_port"], estimator.GetInputPort("control"))
         respiration_port = estimator.GetOutputPort("respiration_rate")
         heart_port = estimator.GetOutputPort("heart_rate")
     builder.Connect(respiration_port, aob.GetInputPort("respiration_rate"))

@@ -58,10 +58,13 @@ class MotionConfig:
     """Motion of the tissue surface (see :mod:`drake_aob.motion`).
 
     Attributes:
-        kind: "static", "breathing", "heart" or "recorded".
+        kind: "static", "breathing", "heart" (synthetic, beats that repeat exactly),
+            "realistic_heart" (:class:`drake_aob.motion.RealisticHeartMotion`: beat-to-beat
+            variability, drawn from ``seed``) or "recorded".
         amplitude, frequency: breathing sinusoid, m and Hz.
         respiration_rate, respiration_amplitudes, heart_rate, heart_amplitudes: synthetic heart,
-            Hz and m per harmonic.
+            Hz and m per harmonic (the realistic heart takes its mean rates from here).
+        seed: the realistic heart's draw (None: the scenario's seed).
         heart_rate_variability: relative sinusoidal heart-rate modulation.
         heart_rate_variability_frequency: its frequency, Hz; 0 (default) = the respiration rate
             (respiratory sinus arrhythmia, the dominant variability under ventilation).
@@ -82,6 +85,7 @@ class MotionConfig:
     heart_rate_variability: float = 0.0
     heart_rate_variability_frequency: float = 0.0
     heart_rate_steps: list[list[float]] = field(default_factory=list)
+    seed: int | None = None
     file: str = ""
     end: str = "loop"
     lowpass_hz: float = 5.0
@@ -92,9 +96,11 @@ class PeriodicConfig:
     """The periodic AOB (``controller.kind: aob_periodic``, :mod:`drake_aob.design.periodic`).
 
     Attributes:
-        rates: "known" (ventilator setting and ECG R-peaks), "estimated" (blind, from the
-            force and the control) or "true" (simulation only: the synthetic heart's
+        rates: "known" (the ventilator and an ECG: the synthetic heart's beats, a recording's
+            rate columns, or the constant rates below), "estimated" (blind, from the force
+            and the control) or "true" (simulation only: the synthetic heart's
             instantaneous rate, the bound for any rate source).
+        heart_rate, respiration_rate: constant known rates, Hz (0: from the motion).
         respiration_harmonics, heart_harmonics: oscillators per rhythm.
         oscillator_covariance_per_hz: q of an oscillator per Hz of its frequency.
         rise_time: s, and qp: the base design's triple pole and random-walk covariance (qx and
@@ -106,6 +112,8 @@ class PeriodicConfig:
     """
 
     rates: str = "known"
+    heart_rate: float = 0.0
+    respiration_rate: float = 0.0
     respiration_harmonics: int = 2
     heart_harmonics: int = 4
     oscillator_covariance_per_hz: float = 1e-8
@@ -115,6 +123,24 @@ class PeriodicConfig:
     prior_heart_rate: float = 1.0
     retune_period: float = 0.1
     gain_tolerance: float = 0.02
+
+
+@dataclass
+class FeedforwardConfig:
+    """Feed-forward of the surface motion (:mod:`drake_aob.design.motion_feedforward`).
+
+    Attributes:
+        enabled: add ``u_ff`` to the AOB's control (either kind of AOB).
+        jerk_psd: the tracker's white-jerk PSD, m^2/s^5.
+        force_noise_std: force-sensor noise the tracker assumes, N (a sensor specification,
+            not the simulated noise).
+        contact_force: measured force above which the feed-forward runs, N.
+    """
+
+    enabled: bool = False
+    jerk_psd: float = 1e5
+    force_noise_std: float = 0.02
+    contact_force: float = 0.2
 
 
 @dataclass
@@ -133,6 +159,8 @@ class ControllerConfig:
             default) cancels the tissue zero ``s = -beta/alpha`` of the design model, so that
             the step response has only the designed poles and no overshoot; 0 turns it off
             (the paper's analysis: the s = -10 design then overshoots by 2.0 %).
+        periodic: the periodic AOB's settings.
+        feedforward: the surface-motion feed-forward's settings.
     """
 
     kind: str = "aob"
@@ -147,6 +175,7 @@ class ControllerConfig:
     r: float = 1e-2
     reference_time_constant: float | None = None
     periodic: PeriodicConfig = field(default_factory=PeriodicConfig)
+    feedforward: FeedforwardConfig = field(default_factory=FeedforwardConfig)
 
 
 @dataclass

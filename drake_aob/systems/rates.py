@@ -16,17 +16,19 @@ from drake_aob.design.periodic import (
 )
 from drake_aob.design.plant import DiscretePlant
 from drake_aob.errors import InvalidParameterError, require_positive
-from drake_aob.motion import HeartMotion
+from drake_aob.motion import HeartMotion, Rhythm
 
 
 class EcgHeartRate(LeafSystem):
     """Heart rate from R-peak times, as a monitor's ECG trigger gives them.
 
-    An R-peak fires each time the heartbeat phase of the motion completes a cycle (its time
-    quantised to the sample period). Between peaks the rate comes from
-    :class:`~drake_aob.design.heart_rate.RsaHeartRate`: a respiratory-sinus-arrhythmia model
-    fitted to the last RR intervals and the ventilator's respiration rate, used while it predicts
-    the beats better than the last ``1 / RR`` (which lags the rate by a beat), else that ``1 / RR``.
+    An R-peak fires each time the motion's :class:`~drake_aob.motion.Rhythm` completes a beat:
+    the synthetic heart's phase a cycle, a recording's ``r_peak`` samples, the realistic
+    generator's beat onsets (the time quantised to the sample period). Between peaks the rate
+    comes from :class:`~drake_aob.design.heart_rate.RsaHeartRate`: a
+    respiratory-sinus-arrhythmia model fitted to the last RR intervals and the ventilator's
+    respiration rate, used while it predicts the beats better than the last ``1 / RR`` (which
+    lags the rate by a beat), else that ``1 / RR``.
 
     Input ports:   none
     Output ports:  heart_rate (Hz)
@@ -34,29 +36,32 @@ class EcgHeartRate(LeafSystem):
                    ``sample_period``
 
     Args:
-        motion: the synthetic heart motion whose beats the ECG sees.
-        respiration_rate: the ventilator setting, Hz (default: the motion's).
+        rhythm: the R-peaks the ECG sees (a motion's ``rhythm()``); a HeartMotion is accepted
+            for its rhythm.
+        respiration_rate: the ventilator setting, Hz (default: the rhythm's).
         sample_period: s.
     """
 
     def __init__(
         self,
-        motion: HeartMotion,
+        rhythm: Rhythm | HeartMotion,
         respiration_rate: float | None = None,
         sample_period: float = 1e-3,
     ) -> None:
         super().__init__()
-        if not isinstance(motion, HeartMotion):
+        if isinstance(rhythm, HeartMotion):
+            rhythm = rhythm.rhythm()
+        if not isinstance(rhythm, Rhythm) or rhythm.r_peaks is None:
             raise InvalidParameterError(
-                "motion", type(motion).__name__, "a HeartMotion (an ECG needs heartbeats)"
+                "rhythm", type(rhythm).__name__, "a rhythm with R-peaks (an ECG needs heartbeats)"
             )
-        self.motion = motion
+        self.rhythm = rhythm
         self.sample_period = require_positive("sample_period", sample_period, "s")
         self.tracker = RsaHeartRate(
-            respiration_rate if respiration_rate is not None else motion.respiration_rate,
-            motion.heart_rate,
+            respiration_rate if respiration_rate is not None else rhythm.initial_respiration_rate,
+            rhythm.initial_heart_rate,
         )
-        # The heart phase is 0 at t = 0, so a beat starts there (the tracker's initial state).
+        # A beat starts at t = 0 (the tracker's initial state).
         self.DeclareDiscreteState(np.concatenate([[0.0], self.tracker.initial_state()]))
         self.DeclarePeriodicDiscreteUpdateEvent(sample_period, 0.0, self._update)
         self.DeclareVectorOutputPort(
@@ -69,7 +74,7 @@ class EcgHeartRate(LeafSystem):
     def _update(self, context, discrete_state) -> None:
         state = context.get_discrete_state_vector().CopyToVector()
         time = context.get_time()
-        completed = math.floor(self.motion.heart_phase(time))
+        completed = self.rhythm.beats_completed(time)
         if completed > state[0]:
             state = np.concatenate([[float(completed)], self.tracker.on_peak(state[1:], time)])
         discrete_state.set_value(state)
@@ -77,6 +82,33 @@ class EcgHeartRate(LeafSystem):
     def _calc_heart_rate(self, context, output) -> None:
         state = context.get_discrete_state_vector().CopyToVector()
         output.SetAtIndex(0, self.tracker.rate(state[1:], context.get_time()))
+
+
+class RecordedRate(LeafSystem):
+    """A rate channel recorded with the motion (a monitor's heart or respiration rate).
+
+    Input ports:   none
+    Output ports:  rate (Hz), the channel at the current time (linear between its samples,
+                   repeating with the motion's period)
+    State:         none
+
+    Args:
+        channel: (times in s, rates in Hz).
+        period: the motion's period, s (inf: no repetition).
+    """
+
+    def __init__(self, channel: tuple[np.ndarray, np.ndarray], period: float = math.inf) -> None:
+        super().__init__()
+        self.channel = channel
+        self.period = period
+        self.DeclareVectorOutputPort(
+            "rate", 1, self._calc_rate, prerequisites_of_calc={self.time_ticket()}
+        )
+
+    def _calc_rate(self, context, output) -> None:
+        time = context.get_time()
+        local = math.fmod(time, self.period) if math.isfinite(self.period) else time
+        output.SetAtIndex(0, Rhythm.channel_value(self.channel, local))
 
 
 class TrueHeartRate(LeafSystem):
