@@ -444,9 +444,17 @@ RHYTHM_COLUMNS = ("heart_rate", "respiration_rate", "r_peak", "ventilation_phase
 
 
 def read_motion_csv(
-    path: str | Path, *, end: str = "loop", lowpass_hz: float | None = None
+    path: str | Path,
+    *,
+    end: str = "loop",
+    lowpass_hz: float | None = None,
+    speed: float = 1.0,
 ) -> RecordedMotion:
     """Read a recorded surface trajectory: columns ``t`` (s) and ``z`` (m) or ``z_mm`` (mm).
+
+    ``speed`` plays the recording faster (> 1) or slower (< 1) than it was recorded: its time
+    axis is divided by it, its rate columns multiplied (e.g. 1.2 / 2.23 plays the phantom's
+    2.23 Hz heartbeat at 1.2 Hz). The low-pass applies to the played motion.
 
     Optional columns describe the rhythm, as monitors record it beside the motion:
     ``heart_rate`` and ``respiration_rate`` (Hz), ``r_peak`` (1 on the samples of R-peaks, 0
@@ -462,16 +470,18 @@ def read_motion_csv(
     table = read_csv_columns(
         path, ["t", ("z", "z_mm")], "t [s] and z [m] or z_mm [mm]", optional=RHYTHM_COLUMNS
     )
+    require_positive("speed", speed)
     time = table.values["t"]
     check_increasing_time(table.source, time, table.lines)
+    time = time / speed
     height = table.values["z"] if "z" in table.values else 1e-3 * table.values["z_mm"]
-    rhythm = _read_rhythm(table.source, time - time[0], table.values, table.lines)
+    rhythm = _read_rhythm(table.source, time - time[0], table.values, table.lines, speed)
     return RecordedMotion(
         time, height, end=end, lowpass_hz=lowpass_hz, source=table.source, recorded_rhythm=rhythm
     )
 
 
-def _read_rhythm(source: str, time, values, lines) -> Rhythm | None:
+def _read_rhythm(source: str, time, values, lines, speed: float = 1.0) -> Rhythm | None:
     def check(name: str, low: float, high: float) -> NDArray[np.float64] | None:
         if name not in values:
             return None
@@ -488,6 +498,8 @@ def _read_rhythm(source: str, time, values, lines) -> Rhythm | None:
 
     heart = check("heart_rate", 0.1, 5.0)
     respiration = check("respiration_rate", 0.02, 2.0)
+    heart = None if heart is None else speed * heart
+    respiration = None if respiration is None else speed * respiration
     peaks_column = check("r_peak", 0.0, 1.0)
     phase = check("ventilation_phase", 0.0, 1.0)
     if heart is None and respiration is None and peaks_column is None and phase is None:

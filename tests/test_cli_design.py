@@ -117,7 +117,10 @@ def test_margins_text_reports_the_instability_onset(run_cli, tmp_path):
         ([*STATIC, "--pole-s", "-3"], "--pole-s"),
         ([*STATIC, "--rise-time", "0.0001"], "infeasible"),
         ([*STATIC, "--rise-time", "nan"], "not a finite number"),
-        ([*STATIC], "one of the arguments"),
+        ([*STATIC], "one of --rise-time, --pole-s, --pole-z"),
+        ([*STATIC, "--pole-s", "10", "--heart-rate", "1.2"], "--controller aob_periodic"),
+        ([*STATIC, "--pole-s", "10", "--jerk-psd", "1e5"], "--feedforward"),
+        (["--controller", "aob_periodic", *STATIC, "--heart-rate", "0"], "--heart-rate"),
     ],
 )
 def test_bad_design_input_is_one_line_and_exit_code_2(run_cli, argv, message):

@@ -2,7 +2,8 @@
 
 Linearises the arm with its continuous operational-space law, the tissue and a noise-free sensor
 at the contact equilibrium (2 N), discretises it with a zero-order hold, linearises the 1 ms AOB
-LeafSystem (re-design off: beta frozen at the design's), composes the loop at the sampled
+LeafSystem (re-design off: beta frozen at the design's; with --feedforward also the feed-forward
+LeafSystem, from the force and the tool position), composes the loop at the sampled
 interface and reads its margins with the same crossing finder as the analytic loop transfer
 function. --case/--delta mismatches the simulated tissue as in `drake-aob margins`. Also reports
 the margins with a one-sample computation delay, which the paper's analysis leaves out.
@@ -13,7 +14,11 @@ from __future__ import annotations
 import argparse
 
 from drake_aob.cli.common import add_output_arguments, finite_float, writable_path
-from drake_aob.cli.design_arguments import add_design_arguments, design_from_arguments
+from drake_aob.cli.design_arguments import (
+    add_design_arguments,
+    design_from_arguments,
+    feedforward_from_arguments,
+)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -56,11 +61,14 @@ def run(arguments: argparse.Namespace) -> int:
     plot_path = writable_path(arguments.plot, arguments.overwrite) if arguments.plot else None
     require_positive("--desired-force", arguments.desired_force, "N")
     design = design_from_arguments(arguments)
+    feedforward = feedforward_from_arguments(arguments, design)
     tissue = design.plant.tissue
     if arguments.case is not None:
         require_positive("--delta", arguments.delta)
         tissue = mismatched_tissue(tissue, arguments.case, arguments.delta)
-    check = crosscheck(design, tissue, desired_force=arguments.desired_force)
+    check = crosscheck(
+        design, tissue, desired_force=arguments.desired_force, feedforward=feedforward
+    )
     report = {
         "tissue": tissue.parameters(),
         "analytic": margins_report(check.analytic),

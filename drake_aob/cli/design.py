@@ -1,7 +1,8 @@
 """Pole placement and Active Observer design for a Kelvin-Boltzmann tissue, with its margins.
 
 Prints the feedback gain L, the closed-loop poles, rise time and overshoot, the steady-state
-Kalman gain and the phase and gain margins of the loop transfer function (paper Eq. 23).
+Kalman gain and the phase and gain margins of the loop transfer function (paper Eq. 23) of the
+paper's AOB or the periodic AOB, with the surface-motion feed-forward's path when asked.
 Gain margins are linear ratios; a margin that does not exist is printed as inf (null in JSON).
 """
 
@@ -12,7 +13,11 @@ import math
 from typing import Any
 
 from drake_aob.cli.common import add_output_arguments, writable_path
-from drake_aob.cli.design_arguments import add_design_arguments, design_from_arguments
+from drake_aob.cli.design_arguments import (
+    add_design_arguments,
+    design_from_arguments,
+    feedforward_from_arguments,
+)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -25,11 +30,23 @@ def finite_or_none(value: float) -> float | None:
     return float(value) if math.isfinite(value) else None
 
 
-def design_report(design, margins) -> dict[str, Any]:
+def design_report(design, margins, feedforward=None) -> dict[str, Any]:
     """The JSON document of ``drake-aob design``."""
+    from drake_aob.design.periodic import design_rates
+
     plant = design.plant
     metrics = design.metrics
+    periodic = design.disturbance.layout is not None
     return {
+        "controller": "aob_periodic" if periodic else "aob",
+        "rates_hz": design_rates(design) if periodic else None,
+        "feedforward": None
+        if feedforward is None
+        else {
+            "jerk_psd": feedforward.tuning.jerk_psd,
+            "force_noise_std": feedforward.tuning.force_noise_std,
+            "tracker_gain": feedforward.gain.tolist(),
+        },
         "tissue": plant.tissue.parameters(),
         "kv": plant.velocity_gain,
         "dt": plant.sample_period,
@@ -71,6 +88,16 @@ def format_design(report: dict[str, Any]) -> str:
             f"overshoot {report['overshoot_pct']:.2f} %"
         )
     cov = report["covariances"]
+    if report["rates_hz"] is not None:
+        rates = report["rates_hz"]
+        lines.append(
+            f"periodic   oscillators at the respiration {rates['respiration']:g} Hz and heart "
+            f"{rates['heart']:g} Hz and their harmonics"
+        )
+    if report["feedforward"] is not None:
+        lines.append(
+            f"feed-fwd   surface tracker, jerk PSD {report['feedforward']['jerk_psd']:g} m^2/s^5"
+        )
     lines.append(
         f"AOB        Qx={cov['Qx']:g}, Qp={cov['Qp']:g}, R={cov['R']:g}; K = ["
         + ", ".join(f"{v:.6g}" for v in report["kalman_gain"])
@@ -95,11 +122,12 @@ def run(arguments: argparse.Namespace) -> int:
 
     plot_path = writable_path(arguments.plot, arguments.overwrite) if arguments.plot else None
     design = design_from_arguments(arguments)
-    loop = loop_transfer_function(design)
+    feedforward = feedforward_from_arguments(arguments, design)
+    loop = loop_transfer_function(design, feedforward=feedforward)
     margins = stability_margins(loop)
     if not margins.stable:
         raise DesignError("the designed closed loop is unstable on its own nominal tissue")
-    report = design_report(design, margins)
+    report = design_report(design, margins, feedforward)
     if arguments.json:
         print_json(report)
     else:

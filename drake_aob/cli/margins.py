@@ -1,8 +1,9 @@
 """Phase and gain margins of a nominal design against a mismatched tissue (paper Fig. 8).
 
 The real tissue is delta times the nominal in one parameter (--case alpha|beta|gamma) or in all
-three (--case all); L and the Active Observer stay nominal (paper Eq. 27). Also reports the
-mismatch factors nearest 1 at which the closed loop becomes unstable, searched up to 100x.
+three (--case all); L and the Active Observer stay nominal (paper Eq. 27), as do the periodic
+AOB's oscillators and the feed-forward's tissue model. Also reports the mismatch factors nearest
+1 at which the closed loop becomes unstable, searched up to 100x.
 """
 
 from __future__ import annotations
@@ -10,7 +11,11 @@ from __future__ import annotations
 import argparse
 
 from drake_aob.cli.common import add_output_arguments, finite_float, positive_int, writable_path
-from drake_aob.cli.design_arguments import add_design_arguments, design_from_arguments
+from drake_aob.cli.design_arguments import (
+    add_design_arguments,
+    design_from_arguments,
+    feedforward_from_arguments,
+)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -42,8 +47,9 @@ def run(arguments: argparse.Namespace) -> int:
         )
     plot_path = writable_path(arguments.plot, arguments.overwrite) if arguments.plot else None
     design = design_from_arguments(arguments)
+    feedforward = feedforward_from_arguments(arguments, design)
     deltas = np.linspace(arguments.delta_min, arguments.delta_max, arguments.steps)
-    points = mismatch_sweep(design, arguments.case, deltas)
+    points = mismatch_sweep(design, arguments.case, deltas, feedforward)
     rows = [
         {
             "delta": point.delta,
@@ -57,7 +63,7 @@ def run(arguments: argparse.Namespace) -> int:
     if arguments.json:
         print_json(rows)
     else:
-        lower, upper = instability_onset(design, arguments.case)
+        lower, upper = instability_onset(design, arguments.case, feedforward=feedforward)
         print(f"{'delta':>8} {'PM (deg)':>10} {'GM':>10}  stable")
         for row in rows:
             pm = row["phase_margin_deg"]

@@ -18,6 +18,7 @@ ESTIMATED_RATES_METRICS_START = 10.0
 
 PRINTED = [
     ("compensation_ratio", "compensation ratio", "{:.1%}"),
+    ("compensation_ratio_rms", "compensation ratio (RMS)", "{:.1%}"),
     ("compensation_ratio_paper_aob", "  ... paper's AOB, same run", "{:.1%}"),
     ("force_error_p2p_N", "force error p2p (controlled)", "{:.4f} N"),
     ("force_error_p2p_N_uncontrolled", "force error p2p (uncontrolled)", "{:.4f} N"),
@@ -45,7 +46,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="F.csv",
         help="play back a recorded surface motion (t in s; z in m or z_mm in mm)",
     )
+    parser.add_argument(
+        "--motion",
+        choices=("synthetic", "realistic"),
+        help="heart: the synthetic heart (beats that repeat exactly, default) or the realistic "
+        "generator (beat-to-beat variability, drawn from --seed)",
+    )
+    parser.add_argument(
+        "--speed",
+        type=finite_float,
+        metavar="F",
+        help="play --motion-file F times faster than recorded (rates too; default 1)",
+    )
     parser.add_argument("--duration", type=finite_float, metavar="S", help="simulated time, s")
+    parser.add_argument(
+        "--metrics-start",
+        type=finite_float,
+        metavar="S",
+        help="measure the errors from this time, s (default 5; 3 static; 10 with estimated rates)",
+    )
     parser.add_argument("--seed", type=int, help="sensor-noise seed")
     parser.add_argument(
         "--noise-std",
@@ -57,6 +76,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--controller",
         choices=("aob", "aob_periodic", "off"),
         help="the paper's AOB, the periodic AOB, or off (robot holds its position)",
+    )
+    parser.add_argument(
+        "--feedforward",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="add the surface-motion feed-forward (force and tool position through the tissue "
+        "model) to the AOB's control",
+    )
+    parser.add_argument(
+        "--heart-rate",
+        type=finite_float,
+        metavar="HZ",
+        help="aob_periodic: a constant known heart rate (instead of the motion's ECG or columns)",
+    )
+    parser.add_argument(
+        "--respiration-rate",
+        type=finite_float,
+        metavar="HZ",
+        help="aob_periodic: a constant known respiration rate (the ventilator setting)",
     )
     parser.add_argument(
         "--rates",
@@ -98,6 +136,14 @@ def scenario_from_arguments(arguments: argparse.Namespace):
     scenario = preset(arguments.experiment)
     if arguments.scenario is not None:
         scenario = load_scenario(arguments.scenario, defaults=scenario)
+    if arguments.motion is not None:
+        if arguments.experiment != "heart" or arguments.motion_file is not None:
+            raise InvalidParameterError(
+                "--motion",
+                arguments.motion,
+                "used with the heart experiment, without --motion-file",
+            )
+        scenario.motion.kind = "heart" if arguments.motion == "synthetic" else "realistic_heart"
     if arguments.motion_file is not None:
         if not arguments.motion_file.exists():
             raise InvalidParameterError(
@@ -105,10 +151,19 @@ def scenario_from_arguments(arguments: argparse.Namespace):
             )
         scenario.motion.kind = "recorded"
         scenario.motion.file = str(arguments.motion_file)
+    if arguments.speed is not None:
+        if scenario.motion.kind != "recorded":
+            raise InvalidParameterError("--speed", arguments.speed, "used with --motion-file")
+        if not 0.05 <= arguments.speed <= 20.0:
+            raise InvalidParameterError("--speed", arguments.speed, "in [0.05, 20]")
+        scenario.motion.speed = arguments.speed
     if arguments.duration is not None:
-        if not arguments.duration > scenario.metrics_start:
+        start = (
+            scenario.metrics_start if arguments.metrics_start is None else arguments.metrics_start
+        )
+        if not arguments.duration > start:
             raise InvalidParameterError(
-                "--duration", arguments.duration, f"> metrics_start = {scenario.metrics_start:g} s"
+                "--duration", arguments.duration, f"> metrics_start = {start:g} s"
             )
         scenario.duration = arguments.duration
     if arguments.seed is not None:
@@ -119,11 +174,19 @@ def scenario_from_arguments(arguments: argparse.Namespace):
         scenario.sensor.noise_std = arguments.noise_std
     if arguments.controller is not None:
         scenario.controller.kind = arguments.controller
+    if arguments.feedforward is not None:
+        scenario.controller.feedforward.enabled = arguments.feedforward
     periodic = scenario.controller.periodic
+    for flag in ("heart_rate", "respiration_rate"):
+        value = getattr(arguments, flag)
+        if value is not None and not 0.02 <= value <= 5.0:
+            raise InvalidParameterError(f"--{flag.replace('_', '-')}", value, "in [0.02, 5] Hz")
     for flag, field in (
         ("rates", "rates"),
         ("heart_harmonics", "heart_harmonics"),
         ("respiration_harmonics", "respiration_harmonics"),
+        ("heart_rate", "heart_rate"),
+        ("respiration_rate", "respiration_rate"),
     ):
         value = getattr(arguments, flag)
         if value is not None:
@@ -136,12 +199,21 @@ def scenario_from_arguments(arguments: argparse.Namespace):
         scenario.controller.kind == "aob_periodic"
         and periodic.rates == "estimated"
         and arguments.duration is None
+        and arguments.metrics_start is None
         and arguments.scenario is None
     ):
         # Blind estimation first needs a heart window and a breath of data (about 8 s): the
         # errors are measured after it, over 20 s.
         scenario.metrics_start = max(scenario.metrics_start, ESTIMATED_RATES_METRICS_START)
         scenario.duration = scenario.metrics_start + 20.0
+    if arguments.metrics_start is not None:
+        if not 0.0 <= arguments.metrics_start < scenario.duration:
+            raise InvalidParameterError(
+                "--metrics-start",
+                arguments.metrics_start,
+                f">= 0 s and < the duration, {scenario.duration:g} s",
+            )
+        scenario.metrics_start = arguments.metrics_start
     if arguments.estimate_beta is not None:
         scenario.estimator.enabled = arguments.estimate_beta
     if scenario.controller.kind == "off":

@@ -102,16 +102,20 @@ class ContactPlant:
         C = np.array([1.0, 0.0, 0.0])
         return A, B, C
 
-    def penetration_output(self) -> FloatArray:
+    def penetration_output(self) -> FloatArray | None:
         """Row ``c`` with ``c @ state`` the penetration (m) in the OCF state of Eqs. 12-13.
 
         The penetration obeys ``x'' + kv x' = u``: its Markov parameters ``c A^k B`` are 0, 1,
-        -kv, which fix ``c`` on the controllable realisation.
+        -kv, which fix ``c`` on the controllable realisation. None for an uncontrollable plant
+        (a tissue zero on a plant pole), whose OCF state does not determine the penetration.
         """
         A, B, _ = self.observable_canonical_form()
         controllability = np.column_stack([B, A @ B, A @ A @ B])
         markov = np.array([0.0, 1.0, -self.velocity_gain])
-        return np.linalg.solve(controllability.T, markov)
+        try:
+            return np.linalg.solve(controllability.T, markov)
+        except np.linalg.LinAlgError:
+            return None
 
     @cached_property
     def discrete(self) -> DiscretePlant:

@@ -5,6 +5,9 @@ The design (``L``, ``N`` and the AOB matrices) stays nominal while the real tiss
 
 * case ``alpha`` (a): ``alpha_r = delta alpha``;   case ``beta`` (b): ``beta_r = delta beta``;
 * case ``gamma`` (c): ``gamma_r = delta gamma``;   case ``all`` (d): all three scaled.
+
+A surface-motion feed-forward (``feedforward``), which reads the tissue model too, stays nominal
+with the design and is part of the loop analysed.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ from scipy.optimize import brentq
 
 from drake_aob.design.active_observer import ActiveObserverDesign
 from drake_aob.design.loop_transfer import Margins, loop_transfer_function, stability_margins
+from drake_aob.design.motion_feedforward import MotionFeedforward
 from drake_aob.errors import InvalidParameterError, require_positive
 from drake_aob.numerics import single_threaded_blas
 from drake_aob.tissue.models import KelvinBoltzmann
@@ -45,27 +49,36 @@ class SweepPoint:
 
 
 def mismatch_sweep(
-    design: ActiveObserverDesign, case: str, deltas: Sequence[float]
+    design: ActiveObserverDesign,
+    case: str,
+    deltas: Sequence[float],
+    feedforward: MotionFeedforward | None = None,
 ) -> list[SweepPoint]:
     """Margins of ``design`` (kept nominal) for each mismatch factor in ``deltas``."""
     points = []
     with single_threaded_blas():
         for delta in deltas:
             real = design.plant.with_tissue(mismatched_tissue(design.plant.tissue, case, delta))
-            margins = stability_margins(loop_transfer_function(design, real))
+            margins = stability_margins(loop_transfer_function(design, real, feedforward))
             points.append(SweepPoint(float(delta), margins))
     return points
 
 
-def _spectral_radius(design: ActiveObserverDesign, case: str, delta: float) -> float:
+def _spectral_radius(
+    design: ActiveObserverDesign,
+    case: str,
+    delta: float,
+    feedforward: MotionFeedforward | None,
+) -> float:
     real = design.plant.with_tissue(mismatched_tissue(design.plant.tissue, case, delta))
-    return loop_transfer_function(design, real).closed_loop_spectral_radius()
+    return loop_transfer_function(design, real, feedforward).closed_loop_spectral_radius()
 
 
 def instability_onset(
     design: ActiveObserverDesign,
     case: str,
     *,
+    feedforward: MotionFeedforward | None = None,
     upper_limit: float = 100.0,
     lower_limit: float = 0.01,
     samples: int = 200,
@@ -83,7 +96,7 @@ def instability_onset(
     """
 
     def excess(log_delta: float) -> float:
-        return _spectral_radius(design, case, math.exp(log_delta)) - 1.0
+        return _spectral_radius(design, case, math.exp(log_delta), feedforward) - 1.0
 
     onsets = []
     with single_threaded_blas():

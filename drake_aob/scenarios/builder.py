@@ -151,7 +151,9 @@ def surface_motion(scenario: Scenario) -> SurfaceMotion:
     if motion.kind == "recorded":
         if not motion.file:
             raise InvalidParameterError("motion.file", motion.file, "a CSV file path")
-        return read_motion_csv(motion.file, end=motion.end, lowpass_hz=motion.lowpass_hz or None)
+        return read_motion_csv(
+            motion.file, end=motion.end, lowpass_hz=motion.lowpass_hz or None, speed=motion.speed
+        )
     raise InvalidParameterError(
         "motion.kind", motion.kind, "one of static, breathing, heart, realistic_heart, recorded"
     )

@@ -18,6 +18,10 @@ loop is built from what is simulated instead, and linearised by Drake:
 4. The loop broken at the plant input (as the analytic LTF): plant, then controller, ``Y = -u``;
    its margins come from the same crossing finder as the analytic ones.
 
+With the surface-motion feed-forward, the physical part also gives the tool tip's height (the
+feed-forward's second measurement), the feed-forward LeafSystem is linearised from each of its
+inputs the same way, and its ``u_ff`` joins the AOB's ``u`` at the plant input.
+
 A one-sample computation delay (a real robot applying ``u_k`` at ``t_{k+1}``) is the same loop
 times ``z^-1``; the paper's analysis leaves it out and this reports what it costs.
 """
@@ -39,13 +43,15 @@ from drake_aob.design.loop_transfer import (
     loop_transfer_function,
     stability_margins,
 )
-from drake_aob.design.plant import ContactPlant
+from drake_aob.design.motion_feedforward import ENGAGED, MotionFeedforward
+from drake_aob.design.plant import ContactPlant, DiscretePlant
 from drake_aob.errors import DrakeAobError
 from drake_aob.motion import StaticSurface
 from drake_aob.systems.aob_controller import AobForceController
 from drake_aob.systems.arm import add_probe_arm, solve_tool_tip_position
 from drake_aob.systems.disturbance import DisturbanceSource
 from drake_aob.systems.force_sensor import ForceSensor
+from drake_aob.systems.motion_feedforward import SurfaceMotionFeedforward
 from drake_aob.systems.operational_space import OperationalSpaceController
 from drake_aob.systems.tissue_contact import TissueContactForce
 from drake_aob.tissue.contact import static_deformation
@@ -78,7 +84,8 @@ def physical_diagram(
 ) -> PhysicalLoop:
     """Arm, continuous operational-space law, tissue, static disturbance and noise-free sensor.
 
-    Exported ports: input ``force_command`` (u, m/s^2), output ``measured_force`` (N).
+    Exported ports: input ``force_command`` (u, m/s^2), outputs ``measured_force`` (N) and
+    ``tool_tip_state`` ([p_WoEo_W; v_WEo_W], m and m/s).
     """
     builder = DiagramBuilder()
     arm = add_probe_arm(builder)
@@ -105,6 +112,7 @@ def physical_diagram(
     builder.Connect(law.GetOutputPort("joint_torque"), arm.get_actuation_input_port())
     builder.ExportInput(law.GetInputPort("force_command"), "force_command")
     builder.ExportOutput(sensor.GetOutputPort("measured_force"), "measured_force")
+    builder.ExportOutput(contact.GetOutputPort("tool_tip_state"), "tool_tip_state")
     diagram = builder.Build()
     return PhysicalLoop(
         diagram,
@@ -114,8 +122,9 @@ def physical_diagram(
     )
 
 
-def linearized_plant(loop: PhysicalLoop, sample_period: float) -> DiscreteStateSpace:
-    """ZOH model ``u -> measured force`` of the physical loop, linearised by Drake."""
+def linearized_plant(loop: PhysicalLoop, sample_period: float) -> DiscretePlant:
+    """ZOH model of the physical loop, linearised by Drake: ``u`` to the measured force, and to
+    the tool's penetration coordinate ``x = -z_tool`` (``C_penetration``)."""
     diagram = loop.diagram
     context = diagram.CreateDefaultContext()
     arm = diagram.GetSubsystemByName("arm")
@@ -124,15 +133,23 @@ def linearized_plant(loop: PhysicalLoop, sample_period: float) -> DiscreteStateS
     contact = diagram.GetSubsystemByName("tissue_contact")
     contact.GetMyMutableContextFromRoot(context).SetContinuousState(loop.tissue_state)
     diagram.get_input_port(0).FixValue(context, [0.0])
-    try:
-        continuous = Linearize(diagram, context, equilibrium_check_tolerance=1e-6)
-    except (RuntimeError, SystemExit) as error:
-        # Drake reports a failed equilibrium check or a refused system as SystemExit.
-        raise CrossCheckError(f"Drake could not linearise the physical loop: {error}") from None
-    discrete = DiscreteTimeApproximation(continuous, sample_period)
-    return DiscreteStateSpace(
-        discrete.A(), discrete.B()[:, 0], discrete.C()[0], float(discrete.D()[0, 0]), sample_period
-    )
+    rows = []
+    for name in ("measured_force", "tool_tip_state"):
+        try:
+            continuous = Linearize(
+                diagram,
+                context,
+                output_port_index=diagram.GetOutputPort(name).get_index(),
+                equilibrium_check_tolerance=1e-6,
+            )
+        except (RuntimeError, SystemExit) as error:
+            # Drake reports a failed equilibrium check or a refused system as SystemExit.
+            raise CrossCheckError(f"Drake could not linearise the physical loop: {error}") from None
+        discrete = DiscreteTimeApproximation(continuous, sample_period)
+        if np.max(np.abs(discrete.D())) > 1e-12:
+            raise CrossCheckError(f"the linearised plant has direct feed-through from u to {name}")
+        rows.append(discrete.C())
+    return DiscretePlant(discrete.A(), discrete.B()[:, 0], rows[0][0], sample_period, -rows[1][2])
 
 
 def linearized_controller(
@@ -176,22 +193,72 @@ def _without_held_states(
     return A[np.ix_(keep, keep)], B[keep], C[keep]
 
 
+def linearized_feedforward(
+    feedforward: MotionFeedforward, desired_force: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(A, B_force, B_penetration, C)`` of the engaged feed-forward LeafSystem, by Drake."""
+    system = SurfaceMotionFeedforward(feedforward)
+    context = system.CreateDefaultContext()
+    state = feedforward.initial_state()
+    state[ENGAGED] = 1.0
+    context.SetDiscreteState(state)
+    system.GetInputPort("measured_force").FixValue(context, [desired_force])
+    system.GetInputPort("tool_tip_state").FixValue(context, np.zeros(6))
+    linear = {}
+    for name in ("measured_force", "tool_tip_state"):
+        linear[name] = Linearize(
+            system,
+            context,
+            input_port_index=system.GetInputPort(name).get_index(),
+            output_port_index=system.GetOutputPort("feedforward").get_index(),
+            # Affine while engaged: any operating point gives the same linearisation.
+            equilibrium_check_tolerance=math.inf,
+        )
+    A = linear["measured_force"].A()
+    # The engaged flag holds its value and touches nothing: drop it as a held state.
+    keep = [i for i in range(A.shape[0]) if i != ENGAGED]
+    # The feed-forward reads x = -z_tool, the tool tip's height with its sign turned.
+    return (
+        A[np.ix_(keep, keep)],
+        linear["measured_force"].B()[keep, 0],
+        -linear["tool_tip_state"].B()[keep, 2],
+        linear["measured_force"].C()[0, keep],
+    )
+
+
 def drake_loop(
-    plant: DiscreteStateSpace, controller: tuple[np.ndarray, np.ndarray, np.ndarray]
+    plant: DiscretePlant,
+    controller: tuple[np.ndarray, np.ndarray, np.ndarray],
+    feedforward: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> DiscreteStateSpace:
-    """The loop broken at the plant input: ``v -> plant -> controller (current form) -> -u``."""
+    """The loop broken at the plant input: ``v -> plant -> controllers (current form) -> -u``.
+
+    Each controller ``s_{k+1} = A s_k + B in_k``, ``u_k = C s_{k+1}`` (Drake's convention) acts
+    on the plant as ``u_k = C A s_k + C B in_k`` (module docstring, step 3).
+    """
     A, B, C = controller
-    if abs(plant.D) > 1e-12:
-        raise CrossCheckError("the linearised plant has direct feed-through from u to the force")
-    n_plant, n_controller = plant.A.shape[0], A.shape[0]
-    # Controller the plant sees: u_k = C A s_k + C B y_k (module docstring, step 3).
-    output_from_state, output_from_force = C @ A, float(C @ B)
-    loop_A = np.zeros((n_plant + n_controller, n_plant + n_controller))
-    loop_A[:n_plant, :n_plant] = plant.A
-    loop_A[n_plant:, :n_plant] = np.outer(B, plant.C)
-    loop_A[n_plant:, n_plant:] = A
-    loop_B = np.concatenate([plant.B, np.zeros(n_controller)])
-    loop_C = -np.concatenate([output_from_force * plant.C, output_from_state])
+    n_plant, n_controller = plant.num_states, A.shape[0]
+    n_feedforward = 0 if feedforward is None else feedforward[0].shape[0]
+    size = n_plant + n_controller + n_feedforward
+    loop_A = np.zeros((size, size))
+    loop_A[:n_plant, :n_plant] = plant.Phi
+    aob = slice(n_plant, n_plant + n_controller)
+    loop_A[aob, :n_plant] = np.outer(B, plant.C)
+    loop_A[aob, aob] = A
+    loop_B = np.concatenate([plant.Gamma, np.zeros(n_controller + n_feedforward)])
+    loop_C = np.zeros(size)
+    loop_C[:n_plant] = -float(C @ B) * plant.C
+    loop_C[aob] = -C @ A
+    if feedforward is not None:
+        A_f, B_force, B_penetration, C_f = feedforward
+        path = slice(n_plant + n_controller, size)
+        measured = np.outer(B_force, plant.C) + np.outer(B_penetration, plant.C_penetration)
+        loop_A[path, :n_plant] = measured
+        loop_A[path, path] = A_f
+        loop_C[:n_plant] -= float(C_f @ B_force) * plant.C + float(C_f @ B_penetration) * (
+            plant.C_penetration
+        )
+        loop_C[path] = -C_f @ A_f
     return DiscreteStateSpace(loop_A, loop_B, loop_C, 0.0, plant.sample_period)
 
 
@@ -230,6 +297,7 @@ def crosscheck(
     *,
     analytic_plant: ContactPlant | None = None,
     desired_force: float = 2.0,
+    feedforward: MotionFeedforward | None = None,
 ) -> CrossCheck:
     """Margins of ``design`` from the analytic LTF and from Drake's linearisation.
 
@@ -245,16 +313,19 @@ def crosscheck(
         A deliberately wrong one shows that the check can fail.
     desired_force : float
         The contact force at the linearisation point, N.
+    feedforward : MotionFeedforward, optional
+        The surface-motion feed-forward, whose path joins the loop on both sides.
     """
     tissue = real_tissue or design.plant.tissue
     plant = design.plant
     if analytic_plant is None:
         analytic_plant = plant.with_tissue(tissue)
-    analytic = loop_transfer_function(design, analytic_plant)
+    analytic = loop_transfer_function(design, analytic_plant, feedforward)
     physical = physical_diagram(tissue, plant.velocity_gain, desired_force)
     loop = drake_loop(
         linearized_plant(physical, plant.sample_period),
         linearized_controller(design, desired_force),
+        None if feedforward is None else linearized_feedforward(feedforward, desired_force),
     )
     return CrossCheck(
         analytic=stability_margins(analytic),

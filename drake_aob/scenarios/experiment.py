@@ -12,6 +12,9 @@ force to the desired force lies before it (5 s in the moving presets, 3 s in the
   the same scenario with the robot holding the depth that gives the desired force on the
   unmoving tissue (``force_error_p2p_N_uncontrolled``); null for a static scenario, and null
   when the run itself is uncontrolled;
+* ``compensation_ratio_rms = 1 - rms(controlled error) / std(uncontrolled force)``: the same
+  with RMS values, less sensitive to a single peak (the uncontrolled force's mean, set by
+  where the recording's surface happens to sit, is no error the controller could remove);
 * over the whole run: ``max_force_N`` and ``overshoot_pct``, the peak above the desired force in
   per cent of it.
 """
@@ -125,6 +128,7 @@ def force_error_statistics(run: SimulationRun, name: str) -> dict[str, float]:
         "p2p": float(np.ptp(error)),
         "rms": float(np.sqrt(np.mean(error**2))),
         "mean": float(np.mean(error)),
+        "std": float(np.std(error)),
     }
 
 
@@ -141,6 +145,7 @@ def compute_metrics(run: SimulationRun, reference: SimulationRun | None) -> dict
         "controller": scenario.controller.kind,
         "desired_force_N": desired,
         "compensation_ratio": None,
+        "compensation_ratio_rms": None,
         "force_error_p2p_N": true_error["p2p"],
         "force_error_p2p_N_uncontrolled": None,
         "force_error_rms_N": true_error["rms"],
@@ -167,6 +172,7 @@ def compute_metrics(run: SimulationRun, reference: SimulationRun | None) -> dict
         metrics["force_error_p2p_N_measured_uncontrolled"] = reference_measured["p2p"]
         if controlled and reference_true["p2p"] > 0.0:
             metrics["compensation_ratio"] = 1.0 - true_error["p2p"] / reference_true["p2p"]
+            metrics["compensation_ratio_rms"] = 1.0 - true_error["rms"] / reference_true["std"]
             metrics["compensation_ratio_measured"] = (
                 1.0 - measured_error["p2p"] / reference_measured["p2p"]
             )
@@ -185,9 +191,11 @@ class ExperimentResult:
 
 
 def paper_aob(scenario: Scenario) -> Scenario:
-    """The same scenario with the paper's random-walk AOB (for comparison with ``aob_periodic``)."""
+    """The same scenario with the paper's random-walk AOB and no feed-forward (the comparison
+    for ``aob_periodic`` and the feed-forward)."""
     baseline = copy.deepcopy(scenario)
     baseline.controller.kind = "aob"
+    baseline.controller.feedforward.enabled = False
     return baseline
 
 
@@ -203,7 +211,7 @@ def run_experiment(scenario: Scenario, *, meshcat: Any = None) -> ExperimentResu
         reference = run if scenario.controller.kind == "off" else simulate(uncontrolled(scenario))
     metrics = compute_metrics(run, reference)
     baseline = None
-    if scenario.controller.kind == "aob_periodic":
+    if scenario.controller.kind == "aob_periodic" or scenario.controller.feedforward.enabled:
         baseline = simulate(paper_aob(scenario))
         baseline_metrics = compute_metrics(baseline, reference)
         metrics["compensation_ratio_paper_aob"] = baseline_metrics["compensation_ratio"]

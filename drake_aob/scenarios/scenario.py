@@ -73,6 +73,7 @@ class MotionConfig:
         end: "loop" or "hold" after the recording ends.
         lowpass_hz: low-pass the recording at this frequency (0 = off; default 5 Hz, the
             paper's bandwidth for its in-vivo recording).
+        speed: play the recording this many times faster than recorded (its rhythm too).
     """
 
     kind: str = "static"
@@ -89,6 +90,7 @@ class MotionConfig:
     file: str = ""
     end: str = "loop"
     lowpass_hz: float = 5.0
+    speed: float = 1.0
 
 
 @dataclass
