@@ -8,6 +8,7 @@ import pytest
 
 KEYS = {
     "compensation_ratio",
+    "compensation_ratio_rms",
     "force_error_p2p_N",
     "force_error_p2p_N_uncontrolled",
     "force_error_rms_N",
@@ -85,6 +86,11 @@ def test_simulate_text_output_and_controller_off(run_cli, tmp_path):
         (["breathing", "--duration", "nan"], "not a finite number"),
         (["breathing", "--scenario", "/nonexistent.yaml"], "cannot be read"),
         (["walking"], "invalid choice"),
+        (["breathing", "--metrics-start", "30"], "--metrics-start"),
+        (["breathing", "--motion", "realistic"], "--motion"),
+        (["heart", "--speed", "2"], "--speed"),
+        (["heart", "--controller", "aob_periodic", "--heart-rate", "0"], "--heart-rate"),
+        (["heart", "--heart-rate", "1.2"], "--controller aob_periodic"),
     ],
 )
 def test_bad_simulate_input_is_one_line_and_exit_code_2(run_cli, argv, message):
@@ -140,3 +146,66 @@ def test_true_rates_exist_only_for_the_synthetic_heart(run_cli):
     )
     assert code == 2 and "controller.periodic.rates" in err and "synthetic heart" in err
     assert len(err.strip().splitlines()) == 1
+
+
+PHANTOM = "examples/data/heart_phantom_poi.csv"
+
+
+def test_known_rates_on_a_recording_without_rhythm_is_an_error_naming_columns_and_flags(run_cli):
+    code, out, err = run_cli(
+        "simulate", "heart", "--motion-file", PHANTOM, "--controller", "aob_periodic"
+    )
+    assert code == 2 and out == "" and len(err.strip().splitlines()) == 1
+    for option in (
+        "heart_rate",
+        "r_peak",
+        "ventilation_phase",
+        "--heart-rate",
+        "--rates estimated",
+    ):
+        assert option in err
+
+
+def test_periodic_feedforward_on_the_phantom_with_given_rates(run_cli):
+    code, out, _ = run_cli(
+        "simulate",
+        "heart",
+        "--motion-file",
+        PHANTOM,
+        "--controller",
+        "aob_periodic",
+        "--feedforward",
+        "--heart-rate",
+        "2.23",
+        "--respiration-rate",
+        "0.25",
+        "--duration",
+        "6",
+        "--metrics-start",
+        "3",
+        "--json",
+    )
+    metrics = json.loads(out)
+    assert code == 0 and metrics["metrics_start_s"] == 3.0 and metrics["duration_s"] == 6.0
+    # The paper's AOB amplifies the phantom's harmonics; the new design compensates them.
+    assert metrics["compensation_ratio_paper_aob"] < 0.0
+    assert metrics["compensation_ratio"] > 0.8 and metrics["compensation_ratio_rms"] > 0.9
+
+
+def test_realistic_motion_with_its_ecg(run_cli):
+    code, out, _ = run_cli(
+        "simulate",
+        "heart",
+        "--motion",
+        "realistic",
+        "--controller",
+        "aob_periodic",
+        "--feedforward",
+        "--duration",
+        "5",
+        "--metrics-start",
+        "3",
+        "--json",
+    )
+    metrics = json.loads(out)
+    assert code == 0 and metrics["compensation_ratio"] > 0.75

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import math
+import re
+
 import numpy as np
 import pytest
 
@@ -10,7 +13,9 @@ from drake_aob.motion import (
     Breathing,
     HeartMotion,
     RateStep,
+    RealisticHeartMotion,
     RecordedMotion,
+    Rhythm,
     StaticSurface,
     read_motion_csv,
 )
@@ -26,6 +31,7 @@ TIME = np.arange(0.0, 12.0, 1e-3)
         HeartMotion(),
         HeartMotion(variability=0.1),
         HeartMotion(rate_steps=(RateStep(3.0, 1.44), RateStep(7.0, 0.96))),
+        RealisticHeartMotion(seed=3, duration=15.0),
     ],
 )
 def test_motions_start_at_zero_and_their_rate_is_the_derivative(motion):
@@ -133,3 +139,83 @@ def test_motion_parameters_are_validated():
         Breathing(frequency=0.0)
     with pytest.raises(InvalidParameterError, match="rate_steps"):
         HeartMotion(rate_steps=(RateStep(5.0, 1.0), RateStep(2.0, 1.0)))
+
+
+def test_realistic_heart_statistics_match_its_parameters():
+    motion = RealisticHeartMotion(seed=4, duration=120.0)
+    intervals = np.diff(motion.beat_times)
+    # Mean RR of a 1.25 Hz heart; its spread the three HRV components together: RSA and LF
+    # sinusoids (variance a^2 / 2 each) and the beat-to-beat jitter.
+    assert np.mean(intervals) == pytest.approx(1 / 1.25, rel=0.01)
+    expected = math.sqrt(0.03**2 / 2 + 0.02**2 / 2 + 0.02**2)
+    assert np.std(intervals) / np.mean(intervals) == pytest.approx(expected, rel=0.15)
+    # RSA: the intervals are modulated at the breathing rate (0.25 Hz).
+    rates = 1 / intervals
+    times = motion.beat_times[:-1]
+    basis = np.exp(-2j * math.pi * 0.25 * times)
+    rsa = 2 * abs(np.mean((rates - rates.mean()) * basis)) / rates.mean()
+    assert rsa == pytest.approx(0.03, rel=0.3)
+    # Amplitude: about the shipped in-vivo recording's 3 mm peak to peak (5 Hz low-pass).
+    displacement, rate = motion.sample(np.arange(5.0, 19.0, 1e-3))
+    assert 2.5e-3 < np.ptp(displacement) < 3.8e-3
+    assert np.max(np.abs(rate)) < 0.05  # no jump anywhere: the beat phase is C1
+
+
+def test_realistic_heart_is_deterministic_per_seed_and_differs_between_seeds():
+    time = np.arange(0.0, 10.0, 0.01)
+    first = RealisticHeartMotion(seed=1, duration=20.0).sample(time)[0]
+    again = RealisticHeartMotion(seed=1, duration=20.0).sample(time)[0]
+    other = RealisticHeartMotion(seed=2, duration=20.0).sample(time)[0]
+    np.testing.assert_array_equal(first, again)
+    assert np.max(np.abs(first - other)) > 5e-4
+    rhythm = RealisticHeartMotion(seed=1, duration=20.0).rhythm()
+    assert rhythm.beats_completed(0.0) == 0 and rhythm.beats_completed(5.0) in range(5, 8)
+
+
+def write_csv(path, header, rows):
+    path.write_text(header + "\n" + "\n".join(",".join(f"{v:g}" for v in row) for row in rows))
+    return path
+
+
+def test_rhythm_columns_of_a_recording(tmp_path):
+    time = np.arange(0.0, 10.0, 0.01)
+    z = 1e-3 * np.sin(2 * math.pi * 1.25 * time)
+    peaks = (np.abs((time * 1.25) % 1.0) < 1e-9).astype(float)
+    phase = (0.25 * time) % 1.0
+    path = write_csv(
+        tmp_path / "m.csv",
+        "t,z,r_peak,ventilation_phase",
+        zip(time, z, peaks, phase, strict=True),
+    )
+    rhythm = read_motion_csv(path, end="hold").rhythm()
+    assert rhythm.initial_heart_rate == pytest.approx(1.25)
+    assert rhythm.beats_completed(4.5) == 5  # peaks at 0.8, 1.6, ... 4.0
+    assert rhythm.initial_respiration_rate == pytest.approx(0.25)
+    # Played at half speed: the beats come half as often, the rates halve.
+    slow = read_motion_csv(path, end="hold", speed=0.5).rhythm()
+    assert slow.initial_heart_rate == pytest.approx(0.625) and slow.beats_completed(4.5) == 2
+    rated = write_csv(
+        tmp_path / "r.csv",
+        "t,z,heart_rate,respiration_rate",
+        [(t, v, 1.2 + 0.01 * t, 0.25) for t, v in zip(time, z, strict=True)],
+    )
+    channels = read_motion_csv(rated, speed=2.0).rhythm()
+    assert Rhythm.channel_value(channels.heart_rate, 1.0) == pytest.approx(2 * (1.2 + 0.02))
+    assert read_motion_csv(tmp_path / "m.csv").rhythm().period == pytest.approx(9.0, abs=0.02)
+
+
+@pytest.mark.parametrize(
+    ("column", "value", "message"),
+    [
+        ("heart_rate", 9.0, "column 'heart_rate' value 9 is outside [0.1, 5]"),
+        ("respiration_rate", -1.0, "column 'respiration_rate' value -1 is outside"),
+        ("r_peak", 2.0, "column 'r_peak' value 2 is outside [0, 1]"),
+    ],
+)
+def test_bad_rhythm_columns_name_line_and_range(tmp_path, column, value, message):
+    rows = [(k * 0.1, 0.0, 1.0) for k in range(10)]
+    rows[3] = (0.3, 0.0, value)
+    path = write_csv(tmp_path / "bad.csv", f"t,z,{column}", rows)
+    with pytest.raises(InvalidDataError, match=re.escape(message)) as error:
+        read_motion_csv(path)
+    assert "line 5" in str(error.value)
