@@ -132,11 +132,17 @@ def test_simulate_choices_are_the_builders_kinds_and_rate_modes():
 
     from drake_aob.cli import simulate
     from drake_aob.scenarios.builder import CONTROLLER_KINDS, RATE_MODES
+    from drake_aob.scenarios.controllers import CONTROLLERS, apply_controller
+    from drake_aob.scenarios.scenario import preset
 
     parser = argparse.ArgumentParser()
     simulate.add_arguments(parser)
     choices = {action.dest: action.choices for action in parser._actions}
-    assert tuple(choices["controller"]) == CONTROLLER_KINDS
+    assert tuple(choices["controller"]) == tuple(CONTROLLERS)
+    # Every named controller is made of the builder's kinds.
+    assert {apply_controller(preset("heart"), name).controller.kind for name in CONTROLLERS} == (
+        set(CONTROLLER_KINDS)
+    )
     assert tuple(choices["rates"]) == RATE_MODES
 
 

@@ -74,8 +74,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--controller",
-        choices=("aob", "aob_periodic", "off"),
-        help="the paper's AOB, the periodic AOB, or off (robot holds its position)",
+        choices=("aob", "aob_periodic", "aob_feedforward", "off"),
+        help="the paper's AOB, the periodic AOB, the periodic AOB with the surface-motion "
+        "feed-forward (tuned for recorded motion), or off (the robot holds its depth)",
     )
     parser.add_argument(
         "--feedforward",
@@ -131,6 +132,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def scenario_from_arguments(arguments: argparse.Namespace):
     """The preset with the YAML file and the flags applied."""
     from drake_aob.errors import InvalidParameterError
+    from drake_aob.scenarios.controllers import apply_controller
     from drake_aob.scenarios.scenario import load_scenario, preset
 
     scenario = preset(arguments.experiment)
@@ -173,7 +175,7 @@ def scenario_from_arguments(arguments: argparse.Namespace):
             raise InvalidParameterError("--noise-std", arguments.noise_std, ">= 0 N")
         scenario.sensor.noise_std = arguments.noise_std
     if arguments.controller is not None:
-        scenario.controller.kind = arguments.controller
+        apply_controller(scenario, arguments.controller)
     if arguments.feedforward is not None:
         scenario.controller.feedforward.enabled = arguments.feedforward
     periodic = scenario.controller.periodic

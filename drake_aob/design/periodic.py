@@ -159,11 +159,14 @@ def periodic_transition(
     """``Phi_a`` of ``design`` with its oscillators turned at ``rates`` (written into ``out``)."""
     layout: HarmonicLayout = design.disturbance.layout
     Phi_a = np.array(design.Phi_a) if out is None else out
-    first = design.plant.discrete.num_states + 1
-    T = design.plant.sample_period
-    for index, frequency in enumerate(layout.frequencies(rates)):
-        row = first + 2 * index
-        Phi_a[row : row + 2, row : row + 2] = rotation(2 * math.pi * frequency * T)
+    angles = 2 * math.pi * design.plant.sample_period * layout.frequencies(rates)
+    cosines, sines = np.cos(angles), np.sin(angles)
+    # The oscillators' 2x2 blocks on the diagonal, all at once.
+    rows = design.plant.discrete.num_states + 1 + 2 * np.arange(layout.num_oscillators)
+    Phi_a[rows, rows] = cosines
+    Phi_a[rows, rows + 1] = -sines
+    Phi_a[rows + 1, rows] = sines
+    Phi_a[rows + 1, rows + 1] = cosines
     return Phi_a
 
 
@@ -406,13 +409,10 @@ def carry_oscillators(
     carried = np.array(estimate, dtype=float)
     kv = design.plant.velocity_gain
     first = design.plant.discrete.num_states + 1
-    before, after = layout.frequencies(old_rates), layout.frequencies(new_rates)
-    for index, (f0, f1) in enumerate(zip(before, after, strict=True)):
-        if f0 == f1:
-            continue
-        w0, w1 = 2 * math.pi * f0, 2 * math.pi * f1
-        ratio = complex(-w1 * w1, kv * w1) / complex(-w0 * w0, kv * w0)
-        row = first + 2 * index
-        phasor = complex(carried[row], carried[row + 1]) * ratio
-        carried[row], carried[row + 1] = phasor.real, phasor.imag
+    w0 = 2 * math.pi * layout.frequencies(old_rates)
+    w1 = 2 * math.pi * layout.frequencies(new_rates)
+    ratio = (-w1 * w1 + 1j * kv * w1) / (-w0 * w0 + 1j * kv * w0)
+    end = first + 2 * layout.num_oscillators
+    phasors = (carried[first:end:2] + 1j * carried[first + 1 : end : 2]) * ratio
+    carried[first:end:2], carried[first + 1 : end : 2] = phasors.real, phasors.imag
     return carried

@@ -227,14 +227,21 @@ def AobForceController_(T):
                     new[gains] = gain_rates
                 if drift > self.retune.boost_threshold:
                     new[boost] = time + self.retune.boost_duration
-            design = self._design_for(
-                state[n + 1], tuple(float(g) for g in gain_rates), bool(time < new[boost])
+            key = (
+                float(state[n + 1]),
+                tuple(float(g) for g in gain_rates),
+                bool(time < new[boost]),
             )
+            design = self._cached_design(*key)
             estimate = state[:n]
             turning = dict(zip(RATE_SOURCES, state[turns], strict=True))
             if any(rates[s] != turning[s] for s in RATE_SOURCES):
                 estimate = carry_oscillators(design, estimate, turning, rates)
                 new[turns] = [rates[s] for s in RATE_SOURCES]
+            if tuple(rates[s] for s in RATE_SOURCES) == key[1]:
+                # The oscillators turn at the gain's rates: the design's own step, one product.
+                new[: n + 1] = self._cached_step(*key)(np.concatenate([estimate, [state[n]]]), y, r)
+                return
             transition = periodic_transition(design, rates, out=self._transition)
             estimate, control = aob_update(design, estimate, state[n], y, r, transition=transition)
             new[:n] = estimate
@@ -288,6 +295,13 @@ def AobForceController_(T):
             if plant is self.design.plant and disturbance is self.design.disturbance:
                 return self.design
             return self.design.retuned(plant=plant, disturbance=disturbance)
+
+        @functools.lru_cache(maxsize=16)  # noqa: B019
+        def _cached_step(
+            self, beta: float, rates: tuple[float, ...] | None, boosted: bool
+        ) -> AobStep:
+            design = self._cached_design(beta, rates, boosted)
+            return self._step if design is self.design else AobStep(design)
 
         @functools.lru_cache(maxsize=8)  # noqa: B019
         def _step_for(self, beta: float) -> AobStep:
