@@ -5,7 +5,7 @@
 * Section 5.2: the feedback gain L for alpha 34.3, beta 200, gamma 0.024, poles at s = -10, and
   its 213 ms rise time.
 * Table 3 (Eq. 24 tissue, Qx 1e-7, Qp 1e-4, R 1e-3): with poles z0 = 1 - a T (a = 4, 6, 10.8, the
-  reading of NOTES.md) and with the triple pole whose rise time is the printed label.
+  reading of docs/paper-reading.md) and with the triple pole whose rise time is the printed label.
 * Table 4 (rise time 0.600 s, i.e. a = 6; Qx = 1e-7, 1e-5, 1e-3).
 * Fig. 8 (Table 4 tuning Qx = 1e-5): PM and GM against the mismatch factor for the four cases
   and the factor at which each becomes unstable (searched to 100x).

@@ -45,7 +45,7 @@ def test_tables_3_and_4_reproduce(a, qx, paper_pm, paper_gm):
 
 
 def test_table_4_case_3_is_conditionally_stable():
-    # NOTES.md: the phase crosses -180 deg twice; the printed 20.26 is not reproduced.
+    # docs/paper-reading.md: the phase crosses -180 deg twice; the printed 20.26 is not reproduced.
     margins = margins_for(6.0, 1e-3)
     assert 0.0 < margins.lower_gain_margin < 1.0 < margins.gain_margin
     loop = loop_transfer_function(

@@ -44,7 +44,8 @@ def test_reference_gain_gives_unit_dc_gain():
     n = reference_gain(STATIC.discrete, gain)
     response = closed_loop_step(STATIC.discrete, gain, n, 20000)
     assert response[-1] == pytest.approx(1.0, rel=1e-9)
-    # Eq. 15 without the gain is off by (beta/gamma)/p^3 in continuous terms (NOTES.md).
+    # Eq. 15 without the gain is off by (beta/gamma)/p^3 in continuous terms
+    # (docs/paper-reading.md).
     assert 1.0 / n == pytest.approx((200.0 / 0.024) / 10.0**3, rel=0.02)
 
 

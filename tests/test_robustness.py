@@ -48,7 +48,7 @@ def test_beta_mismatch_erodes_the_phase_margin_monotonically():
 @pytest.mark.parametrize("case", ["alpha", "beta", "gamma"])
 def test_instability_onset_is_where_the_spectral_radius_crosses_one(case):
     lower, upper = instability_onset(FIG_8, case)
-    assert upper > 4.0  # NOTES.md: no single-parameter mismatch up to 4x destabilises
+    assert upper > 4.0  # docs/paper-reading.md: no single-parameter mismatch up to 4x destabilises
 
     def radius(delta: float) -> float:
         real = EQ_24.with_tissue(mismatched_tissue(EQ_24.tissue, case, delta))

@@ -1,4 +1,4 @@
-"""The viscoelastic Active Observer (paper Section 4.2, Eqs. 16-22, in the reading of NOTES.md).
+"""The viscoelastic Active Observer (paper Section 4.2, Eqs. 16-22; docs/paper-reading.md).
 
 The AOB is a Kalman filter on the plant state augmented with a disturbance model whose output
 enters at the plant input, like the control:
@@ -10,7 +10,7 @@ enters at the plant input, like the control:
 
 The paper's AOB has the one-state random-walk disturbance ``p_k = p_{k-1} + w_k`` (the active
 state, Eq. 18): ``Phi_d = [1]``, ``H_d = [1]``, ``Q_d = [Qp]``. The control law feeds the
-estimated disturbance back so that it cancels (Eq. 19 with NOTES.md):
+estimated disturbance back so that it cancels (Eq. 19 with docs/paper-reading.md):
 
     u_k = N r_k - [L H_d] x_hat_a_k.
 
@@ -183,7 +183,7 @@ class ActiveObserverDesign:
 def augmented_model(
     plant: ContactPlant, disturbance: DisturbanceModel, state_covariance: float
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """``(Phi_a, Gamma_a, C_a, Q)`` of the AOB (Eq. 19 with NOTES.md's corrections)."""
+    """``(Phi_a, Gamma_a, C_a, Q)`` of the AOB (Eq. 19 as docs/paper-reading.md reads it)."""
     discrete = plant.discrete
     n, nd = discrete.num_states, disturbance.size
     Phi_a = np.zeros((n + nd, n + nd))

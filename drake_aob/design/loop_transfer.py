@@ -12,8 +12,8 @@ the design was made for (Eq. 27, mismatch), and the controller exactly as
     u_k       = -[L H_d] x_hat_a_k,   Y_k = -u_k
 
 In the states ``[x_hat; e]`` this is Eq. 23 (Eq. 27 with mismatch) in the augmented form that
-reproduces Tables 3 and 4 (NOTES.md). Were the observer fed the injected ``v`` instead, its error
-would not depend on ``v`` and the LTF would reduce to the state-feedback loop
+reproduces Tables 3 and 4 (docs/paper-reading.md). Were the observer fed the injected ``v``
+instead, its error would not depend on ``v`` and the LTF would reduce to the state-feedback loop
 ``L (zI - Phi)^-1 Gamma``, independent of the observer.
 
 Margins are computed from the frequency response on a dense grid from 1e-4 rad/s to the Nyquist
@@ -22,7 +22,8 @@ crossover (the smallest is reported), gain margin at each -180 deg crossing with
 (upper, the smallest), and the lower gain margin at crossings with ``|L| > 1`` (a conditionally
 stable loop becomes unstable when the gain is *reduced* below it), among the crossings where
 ``1e-6 < |L| < 1e6`` (beyond, rounding decides the sign of Im L). ``control.stability_margins``
-is not used: on these systems it can silently fall back to a less accurate method (NOTES.md).
+is not used: on these systems it can silently fall back to a less accurate method
+(docs/paper-reading.md).
 """
 
 from __future__ import annotations

@@ -24,7 +24,8 @@ from drake_aob.tissue.models import KelvinBoltzmann
 
 FloatArray = NDArray[np.float64]
 
-#: Default inner velocity-loop gain kv (1/s) and control period T (s), fixed by NOTES.md.
+#: Default inner velocity-loop gain kv (1/s) and control period T (s), fixed by the paper's
+#: numbers (docs/paper-reading.md).
 DEFAULT_VELOCITY_GAIN = 10.0
 DEFAULT_SAMPLE_PERIOD = 1e-3
 

@@ -1,9 +1,10 @@
 """State-feedback design by pole placement (paper Section 4.1, Eq. 15).
 
 The control law is ``u = N r - L x`` with ``L`` from Ackermann's formula for given discrete poles.
-The plain law of Eq. 15 (``N = 1``) does not have unit DC gain (NOTES.md): :func:`reference_gain`
-returns the ``N`` that does. :func:`triple_pole_for_rise_time` finds the triple real pole whose
-closed loop ``r -> f`` has a requested 10-90 % rise time, by a bracketed root search.
+The plain law of Eq. 15 (``N = 1``) does not have unit DC gain (docs/paper-reading.md):
+:func:`reference_gain` returns the ``N`` that does. :func:`triple_pole_for_rise_time` finds the
+triple real pole whose closed loop ``r -> f`` has a requested 10-90 % rise time, by a bracketed
+root search.
 """
 
 from __future__ import annotations
@@ -26,8 +27,8 @@ FloatArray = NDArray[np.float64]
 def ackermann(plant: DiscretePlant, poles: ArrayLike) -> FloatArray:
     """Feedback gain ``L`` (shape (n,)) placing the eigenvalues of ``Phi - Gamma L`` at ``poles``.
 
-    ``scipy.signal.place_poles`` refuses repeated poles beyond rank(B) (NOTES.md), so this uses
-    Ackermann's formula (``control.acker``).
+    ``scipy.signal.place_poles`` refuses repeated poles beyond rank(B) (docs/paper-reading.md),
+    so this uses Ackermann's formula (``control.acker``).
     """
     poles = np.atleast_1d(np.asarray(poles, dtype=complex))
     if poles.size != plant.num_states:

@@ -133,3 +133,25 @@ def plot_sensitivity(
     axis.grid(alpha=0.3, which="both")
     axis.legend(fontsize=8)
     return save_figure(figure, path)
+
+
+def plot_pareto_front(front: dict, path: Path, *, title: str) -> Path:
+    """Best worst-case compensation against the beta mismatch tolerated, per design family.
+
+    ``front`` maps a family to ``{tolerated factor: result or None}``
+    (:func:`drake_aob.studies.design_search.pareto_front`).
+    """
+    figure, axes = new_figure(1, 1, width=7.0, height=4.0)
+    axis = axes[0][0]
+    for family, levels in front.items():
+        points = [(level, 100 * r.worst()) for level, r in levels.items() if r is not None]
+        if points:
+            axis.plot(*zip(*points, strict=True), marker="o", label=family)
+    axis.set(
+        xlabel="beta mismatch tolerated both ways with PM >= 30 deg (factor)",
+        ylabel="worst compensation over the test beds (%)",
+        title=title,
+    )
+    axis.grid(alpha=0.3)
+    axis.legend(fontsize=8)
+    return save_figure(figure, path)

@@ -98,3 +98,27 @@ def _plot_moving(result: ExperimentResult, path: Path) -> Path:
     for row in axes:
         row[0].grid(alpha=0.3)
     return save_figure(figure, path)
+
+
+def plot_force_errors(
+    signals: dict[str, tuple[np.ndarray, np.ndarray]],
+    path: Path,
+    *,
+    title: str,
+    window: tuple[float, float] | None = None,
+) -> Path:
+    """The force errors of several runs on one motion, overlaid (the uncontrolled one grey)."""
+    figure, axes = new_figure(1, 1, width=9.0, height=3.6)
+    axis = axes[0][0]
+    for index, (label, (time, error)) in enumerate(signals.items()):
+        keep = slice(None)
+        if window is not None:
+            keep = (time >= window[0]) & (time <= window[1])
+        style = {"color": "0.6", "lw": 1.0} if label == "uncontrolled" else {"lw": 0.9}
+        if label != "uncontrolled":
+            style["color"] = f"C{index}"
+        axis.plot(time[keep], error[keep], label=label, **style)
+    axis.set(xlabel="time (s)", ylabel="force error (N)", title=title)
+    axis.grid(alpha=0.3)
+    axis.legend(fontsize=8, loc="upper right", ncol=2)
+    return save_figure(figure, path)

@@ -2,7 +2,8 @@
 
 A :class:`Scenario` is plain data (nested dataclasses) read with
 ``pydrake.common.yaml.yaml_load_typed``; :func:`drake_aob.scenarios.builder.build_closed_loop`
-turns one into a Drake Diagram. The three presets follow the paper (Section 5 and NOTES.md):
+turns one into a Drake Diagram. The three presets follow the paper (Section 5, read as
+docs/paper-reading.md says):
 
 * ``static``: in-vitro tissue alpha 34.3 N s/m, beta 200 N/m, gamma 0.024 s; AOB with R 0.01,
   Qx 1e-9, Qp 1e-5; triple pole at s = -10 (rise 213 ms); desired 2 N; beta estimated on-line.

@@ -4,7 +4,7 @@ Conventions
 -----------
 Deformation ``x`` in m (the tool's penetration, >= 0 in contact), force ``f`` in N (compressive
 positive), sample period ``T`` in s. The Kelvin-Boltzmann (KB) model has the signs of
-``shared/paper/NOTES.md``: ``f + gamma df/dt = beta x + alpha dx/dt``.
+``docs/paper-reading.md``: ``f + gamma df/dt = beta x + alpha dx/dt``.
 
 Each model is a frozen dataclass of validated, named parameters and offers three views of one
 constitutive law:
@@ -279,7 +279,7 @@ def _simulate_first_order(
 
 @dataclass(frozen=True)
 class KelvinBoltzmann(TissueModel):
-    """Standard linear solid, ``f + gamma df/dt = beta x + alpha dx/dt`` (Table 1, NOTES signs).
+    """Standard linear solid, ``f + gamma df/dt = beta x + alpha dx/dt`` (Table 1's signs).
 
     Parameters
     ----------
@@ -293,7 +293,7 @@ class KelvinBoltzmann(TissueModel):
     Notes
     -----
     Section 5.1 of the paper swaps the names alpha and gamma; this library keeps Table 1's names
-    everywhere. Eq. 24's ``+0.0345 df/dt`` is a typo for ``-`` (NOTES.md).
+    everywhere. Eq. 24's ``+0.0345 df/dt`` is a typo for ``-`` (docs/paper-reading.md).
 
     The continuous-time law splits the force into an instantaneous spring and a lag,
     ``f = (alpha/gamma) x + w`` with ``gamma w' = (beta - alpha/gamma) x - w``: the same ODE, with
