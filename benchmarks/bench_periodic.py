@@ -1,0 +1,70 @@
+"""Cost of the periodic AOB and the feed-forward against the paper's AOB, per simulated second.
+
+    python benchmarks/bench_periodic.py [--duration 10] [--repeats 3]
+
+Runs the heart preset (synthetic heart, ECG rates for the periodic designs) with the paper's AOB,
+the periodic AOB (known rates, the ECG's RSA tracker moving the rates every sample) and the new
+design (``aob_feedforward``), interleaved so that each repeat sees the same machine load, and
+prints each one's CPU time per simulated second (median over the repeats) and its ratio to the
+paper's AOB in the same repeat. Issue 9's target: the periodic AOB at most 1.5x the paper's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+from drake_aob.scenarios.controllers import apply_controller
+from drake_aob.scenarios.experiment import simulate
+from drake_aob.scenarios.scenario import preset
+
+#: (label, named controller, rate mode).
+CONTROLLERS = (
+    ("aob", "aob", None),
+    ("aob_periodic", "aob_periodic", "known"),
+    ("aob_periodic blind", "aob_periodic", "estimated"),
+    ("aob_feedforward", "aob_feedforward", "known"),
+)
+
+
+def cpu_per_second(controller: str, rates: str | None, duration: float) -> float:
+    """CPU seconds of this process per simulated second (CPU time: less sensitive than wall
+    time to what else the virtual machine runs)."""
+    scenario = apply_controller(preset("heart"), controller)
+    if rates is not None:
+        scenario.controller.periodic.rates = rates
+    scenario.duration = duration
+    scenario.metrics_start = 0.0
+    start = time.process_time()
+    simulate(scenario)
+    return (time.process_time() - start) / duration
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=10.0)
+    parser.add_argument("--repeats", type=int, default=3)
+    arguments = parser.parse_args()
+    cpu_per_second("aob", None, 1.0)  # warm up imports and caches
+    costs = {label: [] for label, *_ in CONTROLLERS}
+    ratios = {label: [] for label, *_ in CONTROLLERS}
+    for _ in range(arguments.repeats):
+        measured = {
+            label: cpu_per_second(name, rates, arguments.duration)
+            for label, name, rates in CONTROLLERS
+        }
+        for label in measured:
+            costs[label].append(measured[label])
+            ratios[label].append(measured[label] / measured["aob"])
+    print(f"heart preset, {arguments.duration:g} s simulated, {arguments.repeats} repeats")
+    for label in costs:
+        print(
+            f"  {label:<20} {1e3 * statistics.median(costs[label]):7.1f} ms CPU per simulated s "
+            f"(us per 1 ms tick), x{statistics.median(ratios[label]):.2f} the paper's AOB "
+            f"(range {min(ratios[label]):.2f}-{max(ratios[label]):.2f})"
+        )
+
+
+if __name__ == "__main__":
+    main()
