@@ -104,7 +104,9 @@ def tune(plots: Path | None, overwrite: bool) -> None:
             continue
         cells = "  ".join(f"{100 * best.compensation[n][0]:13.1f}" for n in names)
         print(f"  {family:<30} {100 * best.worst():6.1f}  {cells}")
-        print(f"      {best.candidate.label}; tolerates beta x/{best.tolerated_mismatch:g}")
+        tolerated = best.tolerated_mismatch
+        span = f"beta/{tolerated:g} to beta x{tolerated:g}"
+        print(f"      {best.candidate.label}; PM >= 30 deg from {span}")
     front = pareto_front(results)
     levels = next(iter(front.values())).keys()
     print("\nPareto front: worst compensation (%) over the test beds among designs tolerating")
