@@ -62,3 +62,18 @@ def print_json(document: Any) -> None:
     """Print ``document`` as JSON (NaN is not JSON: callers map it to None first)."""
     json.dump(document, sys.stdout, indent=2, allow_nan=False)
     sys.stdout.write("\n")
+
+
+def progress_bar(total: int, description: str, *, quiet: bool = False):
+    """A progress bar on stderr when it is a terminal (and not ``quiet``, e.g. with --json);
+    otherwise one that prints nothing. Call ``update()`` per item, ``close()`` at the end."""
+    from tqdm import tqdm
+
+    return tqdm(
+        total=total,
+        desc=description,
+        unit="run",
+        file=sys.stderr,
+        disable=quiet or not sys.stderr.isatty(),
+        leave=False,
+    )

@@ -21,6 +21,7 @@ COMMANDS = {
     "design": ("design", "pole placement and Active Observer design with its margins"),
     "margins": ("margins", "phase and gain margins under tissue-parameter mismatch"),
     "simulate": ("simulate", "run a closed-loop experiment in Drake"),
+    "compare": ("compare", "run controllers side by side on one experiment"),
     "diagram": ("diagram", "print (and render) the Drake diagram"),
     "crosscheck": ("crosscheck", "Drake linearisation versus the analytic loop margins"),
 }

@@ -13,6 +13,18 @@ from typing import Any
 
 from drake_aob.cli.common import add_output_arguments, finite_float, writable_path
 
+#: The named controllers (drake_aob.scenarios.controllers), spelled here so that parsing the
+#: command line does not import pydrake.
+CONTROLLER_CHOICES = (
+    "aob",
+    "aob_periodic",
+    "aob_feedforward",
+    "aob_elastic",
+    "pi",
+    "impedance",
+    "off",
+)
+
 #: Where errors are measured from with blind rate estimation (after the rates are acquired).
 ESTIMATED_RATES_METRICS_START = 10.0
 
@@ -74,9 +86,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--controller",
-        choices=("aob", "aob_periodic", "aob_feedforward", "off"),
+        choices=CONTROLLER_CHOICES,
         help="the paper's AOB, the periodic AOB, the periodic AOB with the surface-motion "
-        "feed-forward (tuned for recorded motion), or off (the robot holds its depth)",
+        "feed-forward (tuned for recorded motion), the baselines (the AOB on an elastic model, "
+        "PI, impedance), or off (the robot holds its depth)",
     )
     parser.add_argument(
         "--feedforward",
@@ -130,57 +143,62 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def scenario_from_arguments(arguments: argparse.Namespace):
-    """The preset with the YAML file and the flags applied."""
+    """The preset with the YAML file and the flags applied (flags a command lacks count as not
+    given: ``compare`` shares this)."""
+
+    def option(name: str):
+        return getattr(arguments, name, None)
+
     from drake_aob.errors import InvalidParameterError
     from drake_aob.scenarios.controllers import apply_controller
     from drake_aob.scenarios.scenario import load_scenario, preset
 
     scenario = preset(arguments.experiment)
-    if arguments.scenario is not None:
-        scenario = load_scenario(arguments.scenario, defaults=scenario)
-    if arguments.motion is not None:
-        if arguments.experiment != "heart" or arguments.motion_file is not None:
+    if option("scenario") is not None:
+        scenario = load_scenario(option("scenario"), defaults=scenario)
+    if option("motion") is not None:
+        if arguments.experiment != "heart" or option("motion_file") is not None:
             raise InvalidParameterError(
                 "--motion",
-                arguments.motion,
+                option("motion"),
                 "used with the heart experiment, without --motion-file",
             )
-        scenario.motion.kind = "heart" if arguments.motion == "synthetic" else "realistic_heart"
-    if arguments.motion_file is not None:
-        if not arguments.motion_file.exists():
+        scenario.motion.kind = "heart" if option("motion") == "synthetic" else "realistic_heart"
+    if option("motion_file") is not None:
+        if not option("motion_file").exists():
             raise InvalidParameterError(
-                "--motion-file", str(arguments.motion_file), "an existing CSV file"
+                "--motion-file", str(option("motion_file")), "an existing CSV file"
             )
         scenario.motion.kind = "recorded"
-        scenario.motion.file = str(arguments.motion_file)
-    if arguments.speed is not None:
+        scenario.motion.file = str(option("motion_file"))
+    if option("speed") is not None:
         if scenario.motion.kind != "recorded":
-            raise InvalidParameterError("--speed", arguments.speed, "used with --motion-file")
-        if not 0.05 <= arguments.speed <= 20.0:
-            raise InvalidParameterError("--speed", arguments.speed, "in [0.05, 20]")
-        scenario.motion.speed = arguments.speed
-    if arguments.duration is not None:
+            raise InvalidParameterError("--speed", option("speed"), "used with --motion-file")
+        if not 0.05 <= option("speed") <= 20.0:
+            raise InvalidParameterError("--speed", option("speed"), "in [0.05, 20]")
+        scenario.motion.speed = option("speed")
+    if option("duration") is not None:
         start = (
-            scenario.metrics_start if arguments.metrics_start is None else arguments.metrics_start
+            scenario.metrics_start if option("metrics_start") is None else option("metrics_start")
         )
-        if not arguments.duration > start:
+        if not option("duration") > start:
             raise InvalidParameterError(
-                "--duration", arguments.duration, f"> metrics_start = {start:g} s"
+                "--duration", option("duration"), f"> metrics_start = {start:g} s"
             )
-        scenario.duration = arguments.duration
-    if arguments.seed is not None:
-        scenario.seed = arguments.seed
-    if arguments.noise_std is not None:
-        if arguments.noise_std < 0.0:
-            raise InvalidParameterError("--noise-std", arguments.noise_std, ">= 0 N")
-        scenario.sensor.noise_std = arguments.noise_std
-    if arguments.controller is not None:
-        apply_controller(scenario, arguments.controller)
-    if arguments.feedforward is not None:
-        scenario.controller.feedforward.enabled = arguments.feedforward
+        scenario.duration = option("duration")
+    if option("seed") is not None:
+        scenario.seed = option("seed")
+    if option("noise_std") is not None:
+        if option("noise_std") < 0.0:
+            raise InvalidParameterError("--noise-std", option("noise_std"), ">= 0 N")
+        scenario.sensor.noise_std = option("noise_std")
+    if option("controller") is not None:
+        apply_controller(scenario, option("controller"))
+    if option("feedforward") is not None:
+        scenario.controller.feedforward.enabled = option("feedforward")
     periodic = scenario.controller.periodic
     for flag in ("heart_rate", "respiration_rate"):
-        value = getattr(arguments, flag)
+        value = option(flag)
         if value is not None and not 0.02 <= value <= 5.0:
             raise InvalidParameterError(f"--{flag.replace('_', '-')}", value, "in [0.02, 5] Hz")
     for flag, field in (
@@ -190,7 +208,7 @@ def scenario_from_arguments(arguments: argparse.Namespace):
         ("heart_rate", "heart_rate"),
         ("respiration_rate", "respiration_rate"),
     ):
-        value = getattr(arguments, flag)
+        value = option(flag)
         if value is not None:
             if scenario.controller.kind != "aob_periodic":
                 raise InvalidParameterError(
@@ -200,24 +218,24 @@ def scenario_from_arguments(arguments: argparse.Namespace):
     if (
         scenario.controller.kind == "aob_periodic"
         and periodic.rates == "estimated"
-        and arguments.duration is None
-        and arguments.metrics_start is None
-        and arguments.scenario is None
+        and option("duration") is None
+        and option("metrics_start") is None
+        and option("scenario") is None
     ):
         # Blind estimation first needs a heart window and a breath of data (about 8 s): the
         # errors are measured after it, over 20 s.
         scenario.metrics_start = max(scenario.metrics_start, ESTIMATED_RATES_METRICS_START)
         scenario.duration = scenario.metrics_start + 20.0
-    if arguments.metrics_start is not None:
-        if not 0.0 <= arguments.metrics_start < scenario.duration:
+    if option("metrics_start") is not None:
+        if not 0.0 <= option("metrics_start") < scenario.duration:
             raise InvalidParameterError(
                 "--metrics-start",
-                arguments.metrics_start,
+                option("metrics_start"),
                 f">= 0 s and < the duration, {scenario.duration:g} s",
             )
-        scenario.metrics_start = arguments.metrics_start
-    if arguments.estimate_beta is not None:
-        scenario.estimator.enabled = arguments.estimate_beta
+        scenario.metrics_start = option("metrics_start")
+    if option("estimate_beta") is not None:
+        scenario.estimator.enabled = option("estimate_beta")
     if scenario.controller.kind == "off":
         scenario.estimator.enabled = False
     return scenario

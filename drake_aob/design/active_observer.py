@@ -167,6 +167,12 @@ class ActiveObserverDesign:
     def R(self) -> float:
         return self.covariances.R
 
+    def step_matrices(self) -> tuple[FloatArray, FloatArray]:
+        """``[x_hat_a; u]_k = M [x_hat_a; u]_{k-1} + N [y_k; r_k; x_k]``: the sample as the loop
+        analysis of any force controller takes it (the AOB reads no tool position ``x``)."""
+        M, N = linear_step_matrices(self)
+        return M, np.column_stack([N, np.zeros(N.shape[0])])
+
     def retuned(
         self, plant: ContactPlant | None = None, disturbance: DisturbanceModel | None = None
     ) -> ActiveObserverDesign:

@@ -11,11 +11,13 @@ tool's penetration coordinate it reads is the penetration minus the surface disp
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from drake_aob.design.active_observer import ActiveObserverDesign, AobController
+from drake_aob.design.loop_transfer import ForceController
 from drake_aob.design.motion_feedforward import FeedforwardController, MotionFeedforward
 from drake_aob.design.plant import ContactPlant
 from drake_aob.errors import require_non_negative, require_positive
@@ -41,8 +43,16 @@ class AnalyticRun:
     compensation_ratio_rms: float
 
 
+def controller_step(design: ForceController) -> Callable[[float, float, float], float]:
+    """``step(y, r, x) -> u`` of a fresh run-time controller for ``design``."""
+    if isinstance(design, ActiveObserverDesign):
+        controller = AobController(design)
+        return lambda measured_force, reference, _: controller.step(measured_force, reference)
+    return design.controller().step
+
+
 def simulate_analytic(
-    design: ActiveObserverDesign,
+    design: ForceController,
     motion: SurfaceMotion,
     *,
     duration: float = 20.0,
@@ -53,7 +63,7 @@ def simulate_analytic(
     feedforward: MotionFeedforward | None = None,
     real_plant: ContactPlant | None = None,
 ) -> AnalyticRun:
-    """Run ``design`` (with its ``feedforward``) in closed loop against ``motion``.
+    """Run ``design`` (any force controller; with its ``feedforward``) against ``motion``.
 
     The plant is ``real_plant`` (default: the design's nominal plant).
     """
@@ -67,7 +77,7 @@ def simulate_analytic(
     displacement, rate = motion.sample(time)
     disturbance = np.gradient(rate, T) + plant.velocity_gain * rate
     noise = noise_std * np.random.default_rng(seed).standard_normal(count)
-    controller = AobController(design)
+    step = controller_step(design)
     tracker = FeedforwardController(feedforward) if feedforward is not None else None
     state = np.zeros(discrete.num_states)
     # The uncontrolled reference: the tissue's force under the motion alone.
@@ -81,10 +91,11 @@ def simulate_analytic(
         force[k] = discrete.C @ state
         uncontrolled[k] = discrete.C @ reference_state
         measured = force[k] + noise[k]
-        u = controller.step(measured, desired_force)
+        # The tool's penetration coordinate: the penetration less the surface's displacement.
+        tool = discrete.C_penetration @ state - displacement[k]
+        u = step(measured, desired_force, tool)
         if tracker is not None:
-            penetration = discrete.C_penetration @ state
-            u += tracker.step(measured, penetration - displacement[k])
+            u += tracker.step(measured, tool)
     window = time >= metrics_start
     error = force[window] - desired_force
     reference = uncontrolled[window] - uncontrolled[window].mean()

@@ -32,13 +32,13 @@ import cmath
 import math
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import schur
 from scipy.optimize import brentq
 
-from drake_aob.design.active_observer import ActiveObserverDesign, linear_step_matrices
 from drake_aob.design.motion_feedforward import FEEDFORWARD as FEEDFORWARD_INDEX
 from drake_aob.design.motion_feedforward import NUM_STATES as NUM_FEEDFORWARD_STATES
 from drake_aob.design.motion_feedforward import MotionFeedforward, feedforward_step_matrices
@@ -107,8 +107,21 @@ class DiscreteStateSpace:
         return system
 
 
+class ForceController(Protocol):
+    """What the loop analysis needs of a force controller (the AOB, the baselines).
+
+    ``plant`` is its nominal plant; ``step_matrices()`` its sample as matrices,
+    ``s_k = M s_{k-1} + N [y_k; r_k; x_k]`` (measured force, reference, tool penetration), with
+    the control ``u_k`` the last entry of ``s_k``, obtained from the arithmetic it runs.
+    """
+
+    plant: ContactPlant
+
+    def step_matrices(self) -> tuple[FloatArray, FloatArray]: ...
+
+
 def loop_transfer_function(
-    design: ActiveObserverDesign,
+    design: ForceController,
     real_plant: ContactPlant | DiscretePlant | None = None,
     feedforward: MotionFeedforward | None = None,
 ) -> DiscreteStateSpace:
@@ -118,8 +131,9 @@ def loop_transfer_function(
     proper :class:`DiscretePlant` of any order (e.g. from a Drake linearisation) is accepted.
     With a surface-motion ``feedforward`` (:mod:`drake_aob.design.motion_feedforward`) its path
     from the measured force and the tool's penetration to ``u`` is part of the loop, as it is
-    in the simulator: ``u = u_AOB + u_ff`` (the AOB predicts with its own ``u_AOB``), and the
-    plant must give its penetration (``C_penetration``).
+    in the simulator: ``u = u_AOB + u_ff`` (the AOB predicts with its own ``u_AOB``). A
+    controller or feed-forward that reads the tool position needs the plant's penetration
+    (``C_penetration``).
     """
     if real_plant is None:
         real_plant = design.plant
@@ -127,9 +141,11 @@ def loop_transfer_function(
     if not math.isclose(plant.sample_period, design.plant.sample_period, rel_tol=1e-9):
         raise ValueError("the real plant and the design have different sample periods")
     # The controller's sample as matrices, from the same code the controller runs:
-    # s_k = M s_{k-1} + N [y_k; r_k] with s = [x_hat_a; u].
-    M, N = linear_step_matrices(design)
-    from_force = N[:, 0]
+    # s_k = M s_{k-1} + N [y_k; r_k; x_k] with u last in s.
+    M, N = design.step_matrices()
+    from_force, from_position = N[:, 0], N[:, 2]
+    if np.any(from_position) and plant.C_penetration is None:
+        raise ValueError("the controller reads the tool position: the plant must give it")
     n_plant, n_controller = plant.num_states, M.shape[0]
     n_feedforward = 0 if feedforward is None else NUM_FEEDFORWARD_STATES
     size = n_plant + n_controller + n_feedforward
@@ -143,6 +159,9 @@ def loop_transfer_function(
     B = np.zeros(size)
     B[:n_plant] = plant.Gamma
     B[controller] = from_force * force_input
+    if np.any(from_position):
+        A[controller, :n_plant] += np.outer(from_position, plant.C_penetration @ plant.Phi)
+        B[controller] += from_position * (plant.C_penetration @ plant.Gamma)
     output = np.zeros(size)
     output[n_plant + n_controller - 1] = -1.0  # Y = -u: the loop closes as v = -Y
     if feedforward is not None:
@@ -276,7 +295,7 @@ def stability_margins(
 
 
 def design_margins(
-    design: ActiveObserverDesign,
+    design: ForceController,
     real_plant: ContactPlant | None = None,
     feedforward: MotionFeedforward | None = None,
 ) -> Margins:

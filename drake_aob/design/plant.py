@@ -7,7 +7,9 @@ from the control input ``u`` (m/s^2) to the contact force ``f`` (N) is Eq. 11,
     G(s) = ((alpha/gamma) s + beta/gamma) / (s^3 + (kv + 1/gamma) s^2 + (kv/gamma) s),
 
 realised in observable canonical form (Eqs. 12-13) and discretised with a zero-order hold at the
-control period T (Eq. 14).
+control period T (Eq. 14). With an elastic tissue ``f = k x`` (the model of earlier AOB work,
+Cortesao's explicit force control) the plant is of second order, ``G(s) = k / (s^2 + kv s)``:
+the design model of the ``aob_elastic`` baseline.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from numpy.typing import NDArray
 from scipy.linalg import expm
 
 from drake_aob.errors import require_non_negative, require_positive
-from drake_aob.tissue.models import KelvinBoltzmann
+from drake_aob.tissue.models import Elastic, KelvinBoltzmann
 
 FloatArray = NDArray[np.float64]
 
@@ -56,15 +58,15 @@ class ContactPlant:
 
     Parameters
     ----------
-    tissue : KelvinBoltzmann
-        Tissue parameters alpha (N s/m), beta (N/m), gamma (s).
+    tissue : KelvinBoltzmann or Elastic
+        Tissue parameters alpha (N s/m), beta (N/m), gamma (s); or k (N/m).
     velocity_gain : float
         Inner velocity-loop gain kv, 1/s, >= 0 (default 10).
     sample_period : float
         Control period T, s, > 0 (default 1 ms).
     """
 
-    tissue: KelvinBoltzmann
+    tissue: KelvinBoltzmann | Elastic
     velocity_gain: float = DEFAULT_VELOCITY_GAIN
     sample_period: float = DEFAULT_SAMPLE_PERIOD
 
@@ -85,19 +87,34 @@ class ContactPlant:
             KelvinBoltzmann(alpha=alpha, beta=beta, gamma=gamma), velocity_gain, sample_period
         )
 
+    @property
+    def stiffness(self) -> float:
+        """The tissue's static stiffness, N/m (beta, or k for an elastic tissue)."""
+        return self.tissue.k if isinstance(self.tissue, Elastic) else self.tissue.beta
+
+    @property
+    def zero_time_constant(self) -> float:
+        """``alpha / beta``, s: the time constant of the tissue zero (0 for an elastic tissue)."""
+        return 0.0 if isinstance(self.tissue, Elastic) else self.tissue.alpha / self.tissue.beta
+
     def transfer_function(self) -> tuple[FloatArray, FloatArray]:
         """Numerator and denominator of Eq. 11, highest power of s first."""
-        alpha, beta, gamma = self.tissue.alpha, self.tissue.beta, self.tissue.gamma
         kv = self.velocity_gain
+        if isinstance(self.tissue, Elastic):
+            return np.array([self.tissue.k]), np.array([1.0, kv, 0.0])
+        alpha, beta, gamma = self.tissue.alpha, self.tissue.beta, self.tissue.gamma
         return (
             np.array([alpha / gamma, beta / gamma]),
             np.array([1.0, kv + 1.0 / gamma, kv / gamma, 0.0]),
         )
 
     def observable_canonical_form(self) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """``(A, B, C)`` of Eqs. 12-13."""
-        alpha, beta, gamma = self.tissue.alpha, self.tissue.beta, self.tissue.gamma
+        """``(A, B, C)`` of Eqs. 12-13 (for an elastic tissue its two-state counterpart)."""
         kv = self.velocity_gain
+        if isinstance(self.tissue, Elastic):
+            A = np.array([[-kv, 1.0], [0.0, 0.0]])
+            return A, np.array([0.0, self.tissue.k]), np.array([1.0, 0.0])
+        alpha, beta, gamma = self.tissue.alpha, self.tissue.beta, self.tissue.gamma
         A = np.array([[-kv - 1.0 / gamma, 1.0, 0.0], [-kv / gamma, 0.0, 1.0], [0.0, 0.0, 0.0]])
         B = np.array([0.0, alpha / gamma, beta / gamma])
         C = np.array([1.0, 0.0, 0.0])
@@ -111,8 +128,9 @@ class ContactPlant:
         (a tissue zero on a plant pole), whose OCF state does not determine the penetration.
         """
         A, B, _ = self.observable_canonical_form()
-        controllability = np.column_stack([B, A @ B, A @ A @ B])
-        markov = np.array([0.0, 1.0, -self.velocity_gain])
+        n = A.shape[0]
+        controllability = np.column_stack([np.linalg.matrix_power(A, k) @ B for k in range(n)])
+        markov = np.array([0.0, 1.0, -self.velocity_gain])[:n]
         try:
             return np.linalg.solve(controllability.T, markov)
         except np.linalg.LinAlgError:
@@ -135,6 +153,6 @@ class ContactPlant:
             self.penetration_output(),
         )
 
-    def with_tissue(self, tissue: KelvinBoltzmann) -> ContactPlant:
+    def with_tissue(self, tissue: KelvinBoltzmann | Elastic) -> ContactPlant:
         """The same robot axis in contact with another tissue."""
         return ContactPlant(tissue, self.velocity_gain, self.sample_period)

@@ -30,13 +30,13 @@ def _plot_static(result: ExperimentResult, path: Path) -> Path:
         axis.plot(*run.signal("state_estimate"), color="C0", lw=1.0, label="AOB estimate")
     desired = run.scenario.controller.desired_force
     axis.axhline(desired, color="C3", ls="--", lw=1.0, label="desired")
-    axis.set(
-        xlabel="time (s)",
-        ylabel="force (N)",
-        title=f"static tissue: overshoot {result.metrics['overshoot_pct']:.2f} %, "
-        f"steady-state error {1e3 * result.metrics['steady_state_error_N']:.2f} mN "
-        "(Fig. 10)",
-    )
+    title = f"static tissue, {controller_label(run.scenario)}"
+    if result.metrics["overshoot_pct"] is not None:
+        title += (
+            f": overshoot {result.metrics['overshoot_pct']:.2f} %, steady-state error "
+            f"{1e3 * result.metrics['steady_state_error_N']:.2f} mN (Fig. 10)"
+        )
+    axis.set(xlabel="time (s)", ylabel="force (N)", title=title)
     axis.legend(fontsize=8)
     if has_estimate:
         axis = axes[1][0]
@@ -64,17 +64,36 @@ def _plot_static(result: ExperimentResult, path: Path) -> Path:
     return save_figure(figure, path)
 
 
+def controller_label(scenario) -> str:
+    """What a run is called in figures: its controller, and the feed-forward when on."""
+    controller = scenario.controller
+    names = {
+        "aob": "paper's AOB",
+        "aob_periodic": "periodic AOB",
+        "aob_elastic": "AOB on an elastic model",
+        "pi": "PI force control",
+        "impedance": "impedance control",
+        "off": "no force control",
+    }
+    label = names.get(controller.kind, controller.kind)
+    if controller.kind != "off" and controller.feedforward.enabled:
+        label += " + feed-forward"
+    return label
+
+
 def _plot_moving(result: ExperimentResult, path: Path) -> Path:
     run, reference, metrics = result.run, result.reference, result.metrics
-    figure, axes = new_figure(3, 1, width=8.0, height=2.6, sharex=True)
+    # The control panels only when there is a controller whose signals were logged.
+    panels = 3 if "active_state" in run.signals else 2 if "control" in run.signals else 1
+    figure, axes = new_figure(panels, 1, width=8.0, height=2.6, sharex=True)
     axis = axes[0][0]
-    axis.plot(*reference.signal("contact_force"), color="C3", lw=1.0, label="no force control")
+    if reference is not run:
+        axis.plot(*reference.signal("contact_force"), color="C3", lw=1.0, label="no force control")
     if result.paper_aob is not None:
         axis.plot(
             *result.paper_aob.signal("contact_force"), color="C0", lw=0.8, label="paper's AOB"
         )
-    label = "periodic AOB" if result.paper_aob is not None else "force control"
-    axis.plot(*run.signal("contact_force"), color="k", lw=1.0, label=label)
+    axis.plot(*run.signal("contact_force"), color="k", lw=1.0, label=controller_label(run.scenario))
     axis.axhline(run.scenario.controller.desired_force, color="0.5", ls="--", lw=0.8)
     axis.axvline(run.scenario.metrics_start, color="0.7", ls=":", lw=0.8)
     ratio = metrics["compensation_ratio"]
@@ -83,18 +102,19 @@ def _plot_moving(result: ExperimentResult, path: Path) -> Path:
         title += f", compensation ratio {100 * ratio:.1f} % (Fig. 13/15)"
     axis.set(ylabel="force (N)", title=title)
     axis.legend(fontsize=8, loc="upper right")
-    if "control" in run.signals:
+    if panels > 1:
         axes[1][0].plot(*run.signal("control"), color="C0", lw=1.0)
         axes[1][0].set(ylabel="u (m/s^2)", title="control input (Fig. 14/16)")
+    if panels > 2:
         axes[2][0].plot(*run.signal("active_state"), color="C1", lw=1.0)
         axes[2][0].set(
             ylabel="H_d d_hat (m/s^2)", title="active state (the disturbance estimate fed back)"
         )
     time, surface = run.signal("surface_state")
-    twin = axes[2][0].twinx()
+    twin = axes[panels - 1][0].twinx()
     twin.plot(time, 1e3 * (surface - surface[0]), color="0.6", lw=0.8)
     twin.set_ylabel("surface motion (mm)", color="0.5")
-    axes[2][0].set_xlabel("time (s)")
+    axes[panels - 1][0].set_xlabel("time (s)")
     for row in axes:
         row[0].grid(alpha=0.3)
     return save_figure(figure, path)

@@ -32,18 +32,14 @@ from pydrake.systems.primitives import (
     VectorLogSink,
 )
 
-from drake_aob.design.active_observer import (
-    ActiveObserverDesign,
-    Covariances,
-    design_active_observer,
-    poles_from_specification,
-)
+from drake_aob.design.active_observer import ActiveObserverDesign
+from drake_aob.design.controllers import FORCE_CONTROLLER_KINDS, build_force_controller
+from drake_aob.design.loop_transfer import ForceController
 from drake_aob.design.motion_feedforward import (
     FeedforwardTuning,
     MotionFeedforward,
     design_motion_feedforward,
 )
-from drake_aob.design.periodic import PeriodicTuning, design_periodic_aob
 from drake_aob.design.plant import ContactPlant
 from drake_aob.design.stiffness_estimation import StiffnessEstimator
 from drake_aob.errors import InvalidParameterError, require_positive
@@ -61,6 +57,10 @@ from drake_aob.motion import (
 from drake_aob.scenarios.scenario import Scenario
 from drake_aob.systems.aob_controller import AobForceController, RedesignPolicy, RetunePolicy
 from drake_aob.systems.arm import ARM_URDF, add_probe_arm, solve_tool_tip_position
+from drake_aob.systems.baseline_controllers import (
+    ImpedanceForceController,
+    PiForceController,
+)
 from drake_aob.systems.disturbance import DisturbanceSource
 from drake_aob.systems.force_sensor import ForceSensor
 from drake_aob.systems.motion_feedforward import SurfaceMotionFeedforward
@@ -76,8 +76,10 @@ from drake_aob.systems.tissue_contact import TissueContactForce
 from drake_aob.tissue.contact import static_deformation
 from drake_aob.tissue.models import KelvinBoltzmann, TissueModel, model_class
 
-#: Controller kinds of ``controller.kind``.
-CONTROLLER_KINDS = ("aob", "aob_periodic", "off")
+#: Controller kinds of ``controller.kind``: every force controller, and off.
+CONTROLLER_KINDS = (*FORCE_CONTROLLER_KINDS, "off")
+#: The kinds that are an Active Observer (its LeafSystem, ports and logs).
+AOB_KINDS = ("aob", "aob_periodic", "aob_elastic")
 
 #: Rate sources of ``controller.periodic.rates``: the ventilator setting and an ECG, blind
 #: estimation, or (simulation only) the synthetic heart's true instantaneous rate.
@@ -92,7 +94,7 @@ LOGGED_SIGNALS = {
     "surface_state": ("disturbance", "surface_state", 10),
     "tool_tip_state": ("tissue", "tool_tip_state", 10),
     "joint_torque": ("osc", "joint_torque", 10),
-    "control": ("aob", "control", 10),
+    "control": ("controller", "control", 10),
     "active_state": ("aob", "active_state", 10),
     "state_estimate": ("aob", "state_estimate", 10),
     "stiffness_estimate": ("estimator", "stiffness_estimate", 10),
@@ -159,36 +161,69 @@ def surface_motion(scenario: Scenario) -> SurfaceMotion:
     )
 
 
-def controller_design(
-    scenario: Scenario, motion: SurfaceMotion | None = None
-) -> ActiveObserverDesign:
-    """The AOB design of the scenario (on its design tissue, not the simulated one).
+def controller_settings(scenario: Scenario) -> dict[str, float | None]:
+    """The settings of the scenario's controller, as
+    :func:`~drake_aob.design.controllers.build_force_controller` takes them."""
+    config = scenario.controller
+    if config.kind == "aob_periodic":
+        periodic = config.periodic
+        return {
+            "rise_time": periodic.rise_time,
+            "qx": config.qx,
+            "qp": periodic.qp,
+            "r": config.r,
+            "respiration_harmonics": periodic.respiration_harmonics,
+            "heart_harmonics": periodic.heart_harmonics,
+            "oscillator_covariance_per_hz": periodic.oscillator_covariance_per_hz,
+        }
+    if config.kind == "pi":
+        return {
+            "proportional_gain": config.pi.proportional_gain,
+            "integral_gain": config.pi.integral_gain,
+            "command_limit": config.pi.command_limit or math.inf,
+        }
+    if config.kind == "impedance":
+        impedance = config.impedance
+        return {
+            "mass": impedance.mass,
+            "damping": impedance.damping,
+            "stiffness": impedance.stiffness,
+            "integral_gain": impedance.integral_gain,
+            "position_gain": impedance.position_gain,
+        }
+    return {
+        "rise_time": config.rise_time,
+        "pole_s": config.pole_s,
+        "pole_z": config.pole_z,
+        "qx": config.qx,
+        "qp": config.qp,
+        "r": config.r,
+    }
+
+
+def design_plant(scenario: Scenario) -> ContactPlant:
+    """The nominal plant: the KB design tissue (off-line identification), kv and T."""
+    config = scenario.controller
+    tissue = KelvinBoltzmann.from_parameters(dict(config.design_tissue))
+    return ContactPlant(tissue, config.velocity_gain, scenario.sample_period)
+
+
+def controller_design(scenario: Scenario, motion: SurfaceMotion | None = None) -> ForceController:
+    """The controller design of the scenario (on its design tissue, not the simulated one).
 
     For ``aob_periodic`` the oscillators start at the known rates of the motion, or at the
     prior rates when the rates are to be estimated.
     """
     config = scenario.controller
-    tissue = KelvinBoltzmann.from_parameters(dict(config.design_tissue))
-    plant = ContactPlant(tissue, config.velocity_gain, scenario.sample_period)
+    if config.kind not in FORCE_CONTROLLER_KINDS:
+        raise InvalidParameterError(
+            "controller.kind", config.kind, f"one of {', '.join(FORCE_CONTROLLER_KINDS)}"
+        )
+    plant = design_plant(scenario)
+    rates = None
     if config.kind == "aob_periodic":
-        periodic = config.periodic
-        poles = poles_from_specification(plant, rise_time=periodic.rise_time)
-        tuning = PeriodicTuning(
-            periodic.respiration_harmonics,
-            periodic.heart_harmonics,
-            periodic.oscillator_covariance_per_hz,
-        )
-        return design_periodic_aob(
-            plant,
-            initial_rates(scenario, motion or surface_motion(scenario)),
-            poles=poles,
-            covariances=Covariances(config.qx, periodic.qp, config.r),
-            tuning=tuning,
-        )
-    poles = poles_from_specification(
-        plant, rise_time=config.rise_time, pole_s=config.pole_s, pole_z=config.pole_z
-    )
-    return design_active_observer(plant, poles, Covariances(config.qx, config.qp, config.r))
+        rates = initial_rates(scenario, motion or surface_motion(scenario))
+    return build_force_controller(config.kind, plant, controller_settings(scenario), rates)
 
 
 def feedforward_design(scenario: Scenario) -> MotionFeedforward:
@@ -421,6 +456,13 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
             )
             builder.Connect(desired.get_output_port(), shaped.get_input_port())
             desired = shaped
+        if scenario.estimator.enabled and config.kind not in ("aob", "aob_periodic"):
+            raise InvalidParameterError(
+                "estimator.enabled",
+                True,
+                f"false for controller.kind {config.kind!r} (only the KB-model AOBs re-design "
+                "for a stiffness estimate)",
+            )
         redesign = None
         if scenario.estimator.enabled:
             redesign = RedesignPolicy(
@@ -429,11 +471,22 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
         retune = None
         if config.kind == "aob_periodic":
             retune = RetunePolicy(config.periodic.retune_period, config.periodic.gain_tolerance)
-        systems["aob"] = aob = builder.AddNamedSystem(
-            "aob_controller", AobForceController(design, redesign, retune)
-        )
-        # The control applied: the AOB's, plus the surface-motion feed-forward when enabled.
-        applied = aob.GetOutputPort("control")
+        if config.kind in AOB_KINDS:
+            systems["aob"] = controller = aob = builder.AddNamedSystem(
+                "aob_controller", AobForceController(design, redesign, retune)
+            )
+        elif config.kind == "pi":
+            controller = builder.AddNamedSystem("pi_controller", PiForceController(design))
+        else:
+            controller = builder.AddNamedSystem(
+                "impedance_controller", ImpedanceForceController(design, p_WoEo_W[2])
+            )
+            connect(
+                tissue.GetOutputPort("tool_tip_state"), controller.GetInputPort("tool_tip_state")
+            )
+        systems["controller"] = controller
+        # The control applied: the controller's, plus the surface-motion feed-forward.
+        applied = controller.GetOutputPort("control")
         if config.feedforward.enabled:
             systems["feedforward"] = feedforward = builder.AddNamedSystem(
                 "motion_feedforward", SurfaceMotionFeedforward(feedforward_design(scenario))
@@ -453,8 +506,8 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
         systems["applied_control_port"] = applied
         if retune is not None:
             _add_rate_sources(builder, scenario, motion, aob, systems)
-        connect(sensor.GetOutputPort("measured_force"), aob.GetInputPort("measured_force"))
-        connect(desired.get_output_port(), aob.GetInputPort("desired_force"))
+        connect(sensor.GetOutputPort("measured_force"), controller.GetInputPort("measured_force"))
+        connect(desired.get_output_port(), controller.GetInputPort("desired_force"))
         connect(applied, osc.GetInputPort("force_command"))
         if scenario.estimator.enabled:
             nominal = design.plant.tissue
@@ -577,8 +630,7 @@ def reference_time_constant(scenario: Scenario, design: ActiveObserverDesign) ->
     """Time constant of the desired-force filter, s (see ``ControllerConfig``)."""
     configured = scenario.controller.reference_time_constant
     if configured is None:
-        tissue = design.plant.tissue
-        return tissue.alpha / tissue.beta
+        return design.plant.zero_time_constant
     if configured < 0.0 or not math.isfinite(configured):
         raise InvalidParameterError(
             "controller.reference_time_constant",

@@ -1,9 +1,9 @@
 """Named controllers: a scenario's controller section set as a whole.
 
-``drake-aob simulate --controller NAME`` (and the studies) pick a controller by name; each name
-sets the fields of ``controller`` that make it, on top of the preset or scenario file:
+``drake-aob simulate --controller NAME`` (and ``compare``, the studies) pick a controller by name;
+each name sets the fields of ``controller`` that make it, on top of the preset or scenario file:
 
-* ``aob``: the paper's Active Observer, as the preset has it;
+* ``aob``: the paper's Active Observer, as the preset has it (the paper's tuning);
 * ``aob_periodic``: the periodic AOB (harmonic oscillators at the heart and respiration rates),
   its default tuning (0.040 s rise time, oscillator covariance 1e-8 per Hz);
 * ``aob_feedforward``: the periodic AOB re-tuned for recorded motion (0.030 s, 1e-7 per Hz) with
@@ -11,15 +11,67 @@ sets the fields of ``controller`` that make it, on top of the preset or scenario
   ``python examples/recorded_heart.py --tune`` with the best worst-case compensation over the
   test beds among the designs whose whole loop keeps PM >= 30 deg and GM >= 2 on the nominal
   tissue and with beta doubled, trading 0.5 % of it for 8 deg of nominal phase margin;
+* ``aob_elastic``, ``pi``, ``impedance``: the baselines of :mod:`drake_aob.design.controllers`,
+  with the settings that ``drake-aob tune``'s procedure found for the experiment
+  (``tuned_controllers.json`` beside this module, written by ``python
+  examples/tune_baselines.py --write``; the static experiment takes the breathing tuning) and
+  the on-line stiffness estimator off (they have no KB model to re-design);
 * ``off``: no force control, the robot holds its depth (the reference of every ratio).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import json
+from collections.abc import Callable, Mapping
+from pathlib import Path
 
 from drake_aob.errors import InvalidParameterError
 from drake_aob.scenarios.scenario import Scenario
+
+#: The baselines' tuned settings, by experiment and controller.
+TUNED_PATH = Path(__file__).with_name("tuned_controllers.json")
+
+
+def apply_settings(
+    scenario: Scenario, kind: str, settings: Mapping[str, float], jerk_psd: float | None = None
+) -> Scenario:
+    """Set the scenario's controller to ``kind`` with ``settings`` (the names of
+    :func:`~drake_aob.design.controllers.build_force_controller`) and, with ``jerk_psd``, the
+    feed-forward. The inverse of :func:`drake_aob.scenarios.builder.controller_settings`."""
+    controller = scenario.controller
+    controller.kind = kind
+    targets = {
+        "aob": (controller, {"rise_time", "pole_s", "pole_z", "qx", "qp", "r"}),
+        "aob_elastic": (controller, {"rise_time", "pole_s", "pole_z", "qx", "qp", "r"}),
+        "pi": (controller.pi, {"proportional_gain", "integral_gain", "command_limit"}),
+        "impedance": (
+            controller.impedance,
+            {"mass", "damping", "stiffness", "integral_gain", "position_gain"},
+        ),
+    }
+    for name, value in settings.items():
+        if kind == "aob_periodic":
+            target = controller if name in ("qx", "r") else controller.periodic
+        elif kind in targets and name in targets[kind][1]:
+            target = targets[kind][0]
+        else:
+            raise InvalidParameterError(f"{kind} setting", name, "a setting of that controller")
+        setattr(target, name, value)
+    if kind in ("aob", "aob_elastic") and "rise_time" in settings:
+        controller.pole_s = controller.pole_z = None
+    if jerk_psd is not None:
+        controller.feedforward.enabled = True
+        controller.feedforward.jerk_psd = jerk_psd
+    if kind not in ("aob", "aob_periodic"):
+        scenario.estimator.enabled = False
+    return scenario
+
+
+def tuned_settings(experiment: str, name: str) -> dict[str, float]:
+    """The tuned settings of baseline ``name`` for ``experiment`` (static: breathing's)."""
+    tuned = json.loads(TUNED_PATH.read_text())
+    key = "breathing" if experiment not in tuned else experiment
+    return dict(tuned[key][name])
 
 
 def _aob(scenario: Scenario) -> None:
@@ -31,12 +83,19 @@ def _aob_periodic(scenario: Scenario) -> None:
 
 
 def _aob_feedforward(scenario: Scenario) -> None:
-    controller = scenario.controller
-    controller.kind = "aob_periodic"
-    controller.periodic.rise_time = 0.030
-    controller.periodic.oscillator_covariance_per_hz = 1e-7
-    controller.feedforward.enabled = True
-    controller.feedforward.jerk_psd = 1e5
+    apply_settings(
+        scenario,
+        "aob_periodic",
+        {"rise_time": 0.030, "oscillator_covariance_per_hz": 1e-7},
+        jerk_psd=1e5,
+    )
+
+
+def _baseline(kind: str) -> Callable[[Scenario], None]:
+    def apply(scenario: Scenario) -> None:
+        apply_settings(scenario, kind, tuned_settings(scenario.name, kind))
+
+    return apply
 
 
 def _off(scenario: Scenario) -> None:
@@ -49,6 +108,9 @@ CONTROLLERS: dict[str, Callable[[Scenario], None]] = {
     "aob": _aob,
     "aob_periodic": _aob_periodic,
     "aob_feedforward": _aob_feedforward,
+    "aob_elastic": _baseline("aob_elastic"),
+    "pi": _baseline("pi"),
+    "impedance": _baseline("impedance"),
     "off": _off,
 }
 

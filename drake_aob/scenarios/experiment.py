@@ -15,8 +15,10 @@ force to the desired force lies before it (5 s in the moving presets, 3 s in the
 * ``compensation_ratio_rms = 1 - rms(controlled error) / std(uncontrolled force)``: the same
   with RMS values, less sensitive to a single peak (the uncontrolled force's mean, set by
   where the recording's surface happens to sit, is no error the controller could remove);
-* over the whole run: ``max_force_N`` and ``overshoot_pct``, the peak above the desired force in
-  per cent of it.
+* over the whole run: ``max_force_N``; for a step on static tissue only, ``overshoot_pct`` (the
+  peak above the desired force in per cent of it) and ``settling_time_s`` (when the force last
+  enters the +-2 % band around the desired force): on moving tissue a peak measures the motion,
+  not a step, and both are null.
 """
 
 from __future__ import annotations
@@ -132,7 +134,39 @@ def force_error_statistics(run: SimulationRun, name: str) -> dict[str, float]:
     }
 
 
-def compute_metrics(run: SimulationRun, reference: SimulationRun | None) -> dict[str, Any]:
+@dataclass(frozen=True)
+class ReferenceStatistics:
+    """What the metrics need of the uncontrolled reference: its force errors in the window.
+
+    A plain value, so that runs in other processes can be measured against one reference.
+    """
+
+    true_error: dict[str, float]
+    measured_error: dict[str, float]
+
+    @classmethod
+    def of(cls, reference: SimulationRun) -> ReferenceStatistics:
+        return cls(
+            force_error_statistics(reference, "contact_force"),
+            force_error_statistics(reference, "measured_force"),
+        )
+
+
+def settling_time(run: SimulationRun, band: float = 0.02) -> float:
+    """Seconds until the force last enters ``desired * (1 +- band)`` (inf if it never does)."""
+    times, force = run.signal("contact_force")
+    desired = run.scenario.controller.desired_force
+    outside = np.flatnonzero(np.abs(force - desired) > band * desired)
+    if outside.size == 0:
+        return 0.0
+    if outside[-1] == force.size - 1:
+        return math.inf
+    return float(times[outside[-1] + 1])
+
+
+def compute_metrics(
+    run: SimulationRun, reference: SimulationRun | ReferenceStatistics | None
+) -> dict[str, Any]:
     """The metrics of the module docstring, as a JSON-ready dict."""
     scenario = run.scenario
     desired = scenario.controller.desired_force
@@ -140,6 +174,7 @@ def compute_metrics(run: SimulationRun, reference: SimulationRun | None) -> dict
     true_error = force_error_statistics(run, "contact_force")
     measured_error = force_error_statistics(run, "measured_force")
     _, force = run.signal("contact_force")
+    step = scenario.motion.kind == "static" and controlled
     metrics: dict[str, Any] = {
         "scenario": scenario.name,
         "controller": scenario.controller.kind,
@@ -155,7 +190,10 @@ def compute_metrics(run: SimulationRun, reference: SimulationRun | None) -> dict
         "force_error_rms_N_measured": measured_error["rms"],
         "steady_state_error_N_measured": measured_error["mean"],
         "max_force_N": float(force.max()),
-        "overshoot_pct": max(0.0, 100.0 * (float(force.max()) - desired) / desired),
+        "overshoot_pct": max(0.0, 100.0 * (float(force.max()) - desired) / desired)
+        if step
+        else None,
+        "settling_time_s": settling_time(run) if step else None,
         "beta_estimate_final": None,
         "realtime_factor": run.realtime_factor,
         "duration_s": scenario.duration,
@@ -166,16 +204,28 @@ def compute_metrics(run: SimulationRun, reference: SimulationRun | None) -> dict
     if "stiffness_estimate" in run.signals:
         metrics["beta_estimate_final"] = float(run.signal("stiffness_estimate")[1][-1])
     if reference is not None:
-        reference_true = force_error_statistics(reference, "contact_force")
-        reference_measured = force_error_statistics(reference, "measured_force")
-        metrics["force_error_p2p_N_uncontrolled"] = reference_true["p2p"]
-        metrics["force_error_p2p_N_measured_uncontrolled"] = reference_measured["p2p"]
-        if controlled and reference_true["p2p"] > 0.0:
-            metrics["compensation_ratio"] = 1.0 - true_error["p2p"] / reference_true["p2p"]
-            metrics["compensation_ratio_rms"] = 1.0 - true_error["rms"] / reference_true["std"]
-            metrics["compensation_ratio_measured"] = (
-                1.0 - measured_error["p2p"] / reference_measured["p2p"]
-            )
+        if isinstance(reference, SimulationRun):
+            reference = ReferenceStatistics.of(reference)
+        own = ReferenceStatistics(true_error, measured_error)
+        metrics.update(compensation_metrics(own, reference, controlled=controlled))
+    return metrics
+
+
+def compensation_metrics(
+    run: ReferenceStatistics, reference: ReferenceStatistics, *, controlled: bool = True
+) -> dict[str, float | None]:
+    """The ratios of a run's force errors to the uncontrolled reference's (module docstring)."""
+    reference_true, reference_measured = reference.true_error, reference.measured_error
+    metrics: dict[str, float | None] = {
+        "force_error_p2p_N_uncontrolled": reference_true["p2p"],
+        "force_error_p2p_N_measured_uncontrolled": reference_measured["p2p"],
+    }
+    if controlled and reference_true["p2p"] > 0.0:
+        metrics["compensation_ratio"] = 1.0 - run.true_error["p2p"] / reference_true["p2p"]
+        metrics["compensation_ratio_rms"] = 1.0 - run.true_error["rms"] / reference_true["std"]
+        metrics["compensation_ratio_measured"] = (
+            1.0 - run.measured_error["p2p"] / reference_measured["p2p"]
+        )
     return metrics
 
 

@@ -147,12 +147,47 @@ class FeedforwardConfig:
 
 
 @dataclass
+class PiConfig:
+    """The PI baseline (``controller.kind: pi``, :mod:`drake_aob.design.pi_control`).
+
+    Attributes:
+        proportional_gain: Kp, m/s^2 per N.
+        integral_gain: Ki, m/s^2 per N s.
+        command_limit: |u| of the anti-windup, m/s^2 (0: none).
+    """
+
+    proportional_gain: float = 0.3
+    integral_gain: float = 1.0
+    command_limit: float = 0.0
+
+
+@dataclass
+class ImpedanceConfig:
+    """The impedance baseline (``controller.kind: impedance``,
+    :mod:`drake_aob.design.impedance_control`).
+
+    Attributes:
+        mass, damping, stiffness: the target impedance, N s^2/m, N s/m, N/m.
+        integral_gain: of the force error into the rest point, m/(N s).
+        position_gain: how hard the axis follows the target, 1/s^2.
+    """
+
+    mass: float = 0.05
+    damping: float = 3.0
+    stiffness: float = 50.0
+    integral_gain: float = 0.1
+    position_gain: float = 400.0
+
+
+@dataclass
 class ControllerConfig:
     """The force controller and the design model it is built on.
 
     Attributes:
         kind: "aob" (the paper's Active Observer), "aob_periodic" (with harmonic oscillators
-            in its disturbance model, see ``periodic``) or "off" (the robot holds its position).
+            in its disturbance model, see ``periodic``), the baselines "aob_elastic" (the AOB
+            designed on an elastic tissue of stiffness beta), "pi" and "impedance" (see
+            ``pi``, ``impedance``), or "off" (the robot holds its position).
         desired_force: N.
         design_tissue: the KB parameters the design uses (off-line identification).
         velocity_gain: kv, 1/s.
@@ -164,6 +199,7 @@ class ControllerConfig:
             (the paper's analysis: the s = -10 design then overshoots by 2.0 %).
         periodic: the periodic AOB's settings.
         feedforward: the surface-motion feed-forward's settings.
+        pi, impedance: the baselines' settings.
     """
 
     kind: str = "aob"
@@ -179,6 +215,8 @@ class ControllerConfig:
     reference_time_constant: float | None = None
     periodic: PeriodicConfig = field(default_factory=PeriodicConfig)
     feedforward: FeedforwardConfig = field(default_factory=FeedforwardConfig)
+    pi: PiConfig = field(default_factory=PiConfig)
+    impedance: ImpedanceConfig = field(default_factory=ImpedanceConfig)
 
 
 @dataclass
@@ -315,3 +353,11 @@ def load_scenario(path: str | Path, defaults: Scenario | None = None) -> Scenari
 def dump_scenario(scenario: Scenario) -> str:
     """The YAML text of ``scenario``."""
     return yaml_dump_typed(scenario)
+
+
+def scenario_from_text(text: str) -> Scenario:
+    """The scenario of a YAML text that :func:`dump_scenario` wrote (complete: no defaults
+    needed). Scenarios cross process boundaries this way: pydrake's settings do not pickle."""
+    return yaml_load_typed(
+        schema=Scenario, data=text, defaults=Scenario(), retain_map_defaults=False
+    )

@@ -25,20 +25,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drake_aob.design.active_observer import (
-    ActiveObserverDesign,
-    Covariances,
-    design_active_observer,
-    poles_from_specification,
-)
 from drake_aob.design.analytic_simulation import simulate_analytic
-from drake_aob.design.loop_transfer import design_margins
+from drake_aob.design.controllers import build_force_controller
+from drake_aob.design.loop_transfer import ForceController, design_margins
 from drake_aob.design.motion_feedforward import (
     FeedforwardTuning,
     MotionFeedforward,
     design_motion_feedforward,
 )
-from drake_aob.design.periodic import PeriodicTuning, design_periodic_aob
 from drake_aob.design.plant import ContactPlant
 from drake_aob.design.robustness import mismatched_tissue
 from drake_aob.errors import DesignError
@@ -54,51 +48,57 @@ MISMATCH_GRID = (1.1, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0)
 MIN_PHASE_MARGIN, MIN_GAIN_MARGIN = 30.0, 2.0
 
 
+#: How each kind is called in tables.
+FAMILY_NAMES = {
+    "aob": "paper's AOB",
+    "aob_periodic": "periodic AOB",
+    "aob_elastic": "AOB on an elastic model",
+    "pi": "PI",
+    "impedance": "impedance",
+}
+
+
 @dataclass(frozen=True)
 class Candidate:
-    """One design of a family.
+    """One design of a family: a controller kind, its settings, and a feed-forward or not.
 
     Attributes:
-        controller: "aob" or "aob_periodic".
-        rise_time: s, of the triple pole.
-        qp: the random walk's covariance.
-        oscillator_covariance: the periodic AOB's q per Hz (None for "aob").
+        kind: one of :data:`~drake_aob.design.controllers.FORCE_CONTROLLER_KINDS`.
+        settings: ``(name, value)`` pairs for
+            :func:`~drake_aob.design.controllers.build_force_controller`.
         jerk_psd: the feed-forward's tracker PSD, m^2/s^5 (None: no feed-forward).
     """
 
-    controller: str
-    rise_time: float
-    qp: float
-    oscillator_covariance: float | None = None
+    kind: str
+    settings: tuple[tuple[str, float], ...]
     jerk_psd: float | None = None
+
+    @classmethod
+    def of(cls, kind: str, jerk_psd: float | None = None, **settings: float) -> Candidate:
+        if kind.startswith("aob"):
+            settings = {"qx": QX, "r": R, **settings}
+        return cls(kind, tuple(sorted(settings.items())), jerk_psd)
 
     @property
     def family(self) -> str:
-        base = "periodic AOB" if self.controller == "aob_periodic" else "paper's AOB"
+        base = FAMILY_NAMES[self.kind]
         return base + (" + feed-forward" if self.jerk_psd is not None else "")
 
     @property
     def label(self) -> str:
-        text = f"rise {self.rise_time:g} s, Qp {self.qp:g}"
-        if self.oscillator_covariance is not None:
-            text += f", q/Hz {self.oscillator_covariance:g}"
+        shown = {name: value for name, value in self.settings if name not in ("qx", "r")}
+        text = ", ".join(f"{SETTING_LABELS.get(n, n)} {v:g}" for n, v in shown.items())
         if self.jerk_psd is not None:
             text += f", jerk PSD {self.jerk_psd:g}"
         return text
 
     def build(
         self, plant: ContactPlant, rates: dict[str, float]
-    ) -> tuple[ActiveObserverDesign, MotionFeedforward | None]:
-        """The AOB design (at ``rates`` for the periodic one) and its feed-forward."""
-        poles = poles_from_specification(plant, rise_time=self.rise_time)
-        covariances = Covariances(QX, self.qp, R)
-        if self.controller == "aob_periodic":
-            tuning = PeriodicTuning(oscillator_covariance_per_hz=self.oscillator_covariance)
-            design = design_periodic_aob(
-                plant, rates, poles=poles, covariances=covariances, tuning=tuning
-            )
-        else:
-            design = design_active_observer(plant, poles, covariances, with_metrics=False)
+    ) -> tuple[ForceController, MotionFeedforward | None]:
+        """The design (at ``rates`` for the periodic AOB) and its feed-forward."""
+        design = build_force_controller(
+            self.kind, plant, dict(self.settings), rates, with_metrics=False
+        )
         feedforward = None
         if self.jerk_psd is not None:
             feedforward = design_motion_feedforward(
@@ -108,6 +108,16 @@ class Candidate:
                 FeedforwardTuning(jerk_psd=self.jerk_psd),
             )
         return design, feedforward
+
+
+#: Short names of settings in labels.
+SETTING_LABELS = {
+    "rise_time": "rise",
+    "qp": "Qp",
+    "oscillator_covariance_per_hz": "q/Hz",
+    "proportional_gain": "Kp",
+    "integral_gain": "Ki",
+}
 
 
 @dataclass(frozen=True)
@@ -141,7 +151,7 @@ def _margins(design, feedforward, plant, factor):
 
 
 def tolerated_mismatch(
-    design: ActiveObserverDesign,
+    design: ForceController,
     feedforward: MotionFeedforward | None,
     plant: ContactPlant = PHANTOM_PLANT,
     *,
@@ -236,9 +246,17 @@ def default_grid() -> list[Candidate]:
     candidates = []
     for feedforward in (None, 1e4, 1e5, 1e6):
         for rise, qp in itertools.product((0.02, 0.04, 0.08), (1e-8, 1e-6, 1e-4)):
-            candidates.append(Candidate("aob", rise, qp, jerk_psd=feedforward))
+            candidates.append(Candidate.of("aob", feedforward, rise_time=rise, qp=qp))
         for rise, qp, q in itertools.product((0.03, 0.04, 0.06), (1e-10, 1e-8), (1e-8, 1e-7, 1e-6)):
-            candidates.append(Candidate("aob_periodic", rise, qp, q, jerk_psd=feedforward))
+            candidates.append(
+                Candidate.of(
+                    "aob_periodic",
+                    feedforward,
+                    rise_time=rise,
+                    qp=qp,
+                    oscillator_covariance_per_hz=q,
+                )
+            )
     return candidates
 
 

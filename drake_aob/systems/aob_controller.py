@@ -147,7 +147,7 @@ def AobForceController_(T):
             )
             n = design.num_states
             self._n = n
-            initial = [*np.zeros(n + 1), design.plant.tissue.beta]
+            initial = [*np.zeros(n + 1), design.plant.stiffness]
             if retune is not None:
                 # [rates of the Kalman gain in use; rates the oscillators turn at]
                 rates = design_rates(design)
@@ -305,7 +305,7 @@ def AobForceController_(T):
 
         @functools.lru_cache(maxsize=8)  # noqa: B019
         def _step_for(self, beta: float) -> AobStep:
-            if beta == self.design.plant.tissue.beta:
+            if beta == self.design.plant.stiffness:
                 return self._step
             return AobStep(self._design_for(beta))
 

@@ -1,0 +1,126 @@
+"""Controllers side by side: the same scenario, tissue, motion and noise, one process per run.
+
+:func:`compare` runs the uncontrolled reference and every named controller
+(:mod:`drake_aob.scenarios.controllers`) on copies of one scenario, in worker processes (each
+builds its own Diagram from the scenario: nothing of pydrake crosses a process boundary), and
+measures each run against the one reference. Each controller's margins come from the same loop
+transfer function code (nominal tissue; none for ``off``).
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from typing import Any
+
+import numpy as np
+
+from drake_aob.design.loop_transfer import design_margins
+from drake_aob.numerics import single_threaded_blas
+from drake_aob.scenarios.builder import controller_design, design_plant, feedforward_design
+from drake_aob.scenarios.controllers import apply_controller
+from drake_aob.scenarios.experiment import (
+    ReferenceStatistics,
+    compensation_metrics,
+    compute_metrics,
+    simulate,
+    uncontrolled,
+)
+from drake_aob.scenarios.scenario import Scenario, dump_scenario, scenario_from_text
+
+#: The keys every comparison row has (the command line's JSON contract).
+ROW_KEYS = (
+    "controller",
+    "compensation_ratio",
+    "compensation_ratio_rms",
+    "force_error_p2p_N",
+    "force_error_rms_N",
+    "max_force_N",
+    "overshoot_pct",
+    "settling_time_s",
+    "phase_margin_deg",
+    "gain_margin",
+)
+
+
+def _finite_or_none(value: float) -> float | None:
+    return float(value) if math.isfinite(value) else None
+
+
+def controller_margins(scenario: Scenario) -> tuple[float | None, float | None]:
+    """Phase (deg) and gain margins of the scenario's whole loop on its nominal (KB design)
+    tissue, whatever model the controller was designed on (None with the controller off)."""
+    if scenario.controller.kind == "off":
+        return None, None
+    design = controller_design(scenario)
+    feedforward = feedforward_design(scenario) if scenario.controller.feedforward.enabled else None
+    nominal = design_plant(scenario)
+    with single_threaded_blas():
+        margins = design_margins(design, nominal, feedforward)
+    return _finite_or_none(margins.phase_margin_deg), _finite_or_none(margins.gain_margin)
+
+
+def _run(job: tuple[str, str | None]) -> dict[str, Any]:
+    """One controller (None: the uncontrolled reference) on the scenario of a YAML text:
+    metrics without the ratios (the reference runs beside it), its force-error statistics and
+    its force error."""
+    text, name = job
+    scenario = scenario_from_text(text)
+    if name is None:
+        scenario = uncontrolled(scenario)
+    else:
+        apply_controller(scenario, name)
+    run = simulate(scenario)
+    times, force = run.signal("contact_force")
+    metrics = compute_metrics(run, None)
+    metrics["controller"] = name or "uncontrolled"
+    metrics["phase_margin_deg"], metrics["gain_margin"] = controller_margins(scenario)
+    return {
+        "metrics": metrics,
+        "statistics": ReferenceStatistics.of(run),
+        "signals": (times, force - scenario.controller.desired_force),
+    }
+
+
+def compare(
+    scenario: Scenario,
+    controllers: Sequence[str],
+    *,
+    workers: int | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> tuple[list[dict[str, Any]], dict[str, tuple[np.ndarray, np.ndarray]]]:
+    """Metrics of every controller on ``scenario`` (in the order given) and their force errors.
+
+    The uncontrolled reference (moving tissue only) runs in the same pool as the controllers;
+    ``progress`` is called with each finished run's name.
+    """
+    moving = scenario.motion.kind != "static"
+    jobs: list[str | None] = ([None] if moving else []) + list(controllers)
+    workers = max(1, min(workers or os.cpu_count() or 1, len(jobs)))
+    outputs: dict[str | None, dict[str, Any]] = {}
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(workers, mp_context=context) as pool:
+        text = dump_scenario(scenario)
+        futures = {pool.submit(_run, (text, name)): name for name in jobs}
+        for future in as_completed(futures):
+            name = futures[future]
+            outputs[name] = future.result()
+            if progress is not None:
+                progress(name or "uncontrolled")
+    rows = []
+    for name in controllers:
+        metrics = outputs[name]["metrics"]
+        if moving:
+            metrics.update(
+                compensation_metrics(
+                    outputs[name]["statistics"],
+                    outputs[None]["statistics"],
+                    controlled=name != "off",
+                )
+            )
+        rows.append(metrics)
+    signals = {name or "uncontrolled": outputs[name]["signals"] for name in jobs}
+    return rows, signals
