@@ -22,6 +22,7 @@ COMMANDS = {
     "margins": ("margins", "phase and gain margins under tissue-parameter mismatch"),
     "simulate": ("simulate", "run a closed-loop experiment in Drake"),
     "compare": ("compare", "run controllers side by side on one experiment"),
+    "tune": ("tune", "tune a controller for an experiment's motion, keeping its margins"),
     "diagram": ("diagram", "print (and render) the Drake diagram"),
     "crosscheck": ("crosscheck", "Drake linearisation versus the analytic loop margins"),
 }

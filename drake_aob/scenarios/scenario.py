@@ -358,6 +358,8 @@ def dump_scenario(scenario: Scenario) -> str:
 def scenario_from_text(text: str) -> Scenario:
     """The scenario of a YAML text that :func:`dump_scenario` wrote (complete: no defaults
     needed). Scenarios cross process boundaries this way: pydrake's settings do not pickle."""
-    return yaml_load_typed(
-        schema=Scenario, data=text, defaults=Scenario(), retain_map_defaults=False
-    )
+    # The dump leaves out the fields that are None; the one optional field whose default is
+    # not None must start from None too.
+    defaults = Scenario()
+    defaults.controller.rise_time = None
+    return yaml_load_typed(schema=Scenario, data=text, defaults=defaults, retain_map_defaults=False)

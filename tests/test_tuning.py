@@ -1,0 +1,79 @@
+"""The tuning procedure (drake_aob.studies.tuning) and `drake-aob tune`."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from drake_aob.cli import tune as tune_cli
+from drake_aob.motion import Breathing
+from drake_aob.studies.tuning import TUNABLE, Constraints, Motion, family_grid, tune
+
+BREATHING = [Motion("breathing", Breathing(), {"respiration": 0.2, "heart": 1.0})]
+
+
+def test_every_family_has_its_grid_and_the_command_line_knows_them():
+    assert tune_cli.TUNABLE == TUNABLE
+    for family in TUNABLE:
+        grid = family_grid(family)
+        assert 20 <= len(grid) <= 80 and len(set(grid)) == len(grid)
+
+
+@pytest.mark.parametrize("constraints", [Constraints(), Constraints(40.0, 3.0, (("beta", 1.5),))])
+def test_the_tuner_honours_its_margin_constraints(constraints):
+    trials = tune("pi", BREATHING, constraints)
+    feasible = [trial for trial in trials if trial.feasible]
+    assert feasible and len(feasible) < len(trials)
+    for trial in trials:
+        required = ["beta x1"] + [f"{c} x{f:g}" for c, f in constraints.mismatches]
+        keeps = all(
+            trial.margins[name][2]
+            and trial.margins[name][0] >= constraints.min_phase_margin
+            and trial.margins[name][1] >= constraints.min_gain_margin
+            for name in required
+        )
+        assert trial.feasible == (keeps and trial.margins["beta x2"][2])
+    # Best first; the infeasible ones are never ranked above a feasible one.
+    scores = [trial.score for trial in trials]
+    assert scores == sorted(scores, reverse=True) and trials[0].feasible
+
+
+def test_tighter_constraints_never_score_better():
+    loose = tune("impedance", BREATHING, Constraints(20.0, 1.5))[0].score
+    tight = tune("impedance", BREATHING, Constraints(50.0, 3.0))[0].score
+    assert tight <= loose
+
+
+def test_tune_command_writes_a_scenario_that_simulate_accepts(run_cli, tmp_path):
+    output = tmp_path / "tuned.yaml"
+    code, out, _ = run_cli("tune", "breathing", "--controller", "pi", "-o", str(output), "--json")
+    report = json.loads(out)
+    assert code == 0 and output.exists()
+    assert report["best"]["margins"]["beta x1"]["phase_margin_deg"] >= 30.0
+    assert report["best"]["margins"]["beta x2"]["stable"]
+    assert len(report["tried"]) == len(family_grid("pi"))
+    code, out, _ = run_cli(
+        "simulate", "breathing", "--scenario", str(output), "--duration", "6", "--json"
+    )
+    metrics = json.loads(out)
+    assert code == 0 and metrics["controller"] == "pi"
+    assert metrics["compensation_ratio"] == pytest.approx(
+        report["best"]["compensation_ratio_drake"], abs=0.1
+    )
+    code, _, err = run_cli("tune", "breathing", "--controller", "pi", "-o", str(output))
+    assert code == 2 and "--overwrite" in err
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--mismatch", "stiffness:2"], "case:factor"),
+        (["--mismatch", "beta:-1"], "case:factor"),
+        (["--min-phase-margin", "89", "--min-gain-margin", "50"], "none does"),
+        (["--controller", "pid"], "invalid choice"),
+    ],
+)
+def test_bad_tune_input_is_one_line_and_exit_code_2(run_cli, argv, message):
+    code, out, err = run_cli("tune", "breathing", "--controller", "pi", *argv)
+    assert code == 2 and out == "" and message in err and err.count("\n") == 1
