@@ -6,9 +6,9 @@ For the breathing and the synthetic-heart motion, every family (the paper's AOB,
 AOB, the new design, the AOB on an elastic model, PI, impedance) is tuned on the design-time
 simulation under the same rule: PM >= 30 deg and GM >= 2 on the nominal tissue, a stable loop
 with beta doubled, the best compensation ratio (drake_aob/studies/tuning.py). Prints each
-winner with its margins. --write stores the baselines' winners in
-drake_aob/scenarios/tuned_controllers.json, where `drake-aob compare` and `simulate
---controller aob_elastic|pi|impedance` take them from.
+winner with its margins. --write stores the winners of the paper's AOB (as aob_tuned) and the
+baselines in drake_aob/scenarios/tuned_controllers.json, where `drake-aob compare` and
+`simulate --controller aob_tuned|aob_elastic|pi|impedance` take them from.
 """
 
 from __future__ import annotations
@@ -21,7 +21,9 @@ from drake_aob.motion import Breathing, HeartMotion
 from drake_aob.scenarios.controllers import TUNED_PATH
 from drake_aob.studies.tuning import TUNABLE, Motion, tune
 
-BASELINES = ("aob_elastic", "pi", "impedance")
+#: The families stored, under the named controller that takes them (the paper's AOB keeps the
+#: paper's tuning as "aob"; tuned, it is "aob_tuned").
+STORED = {"aob": "aob_tuned", "aob_elastic": "aob_elastic", "pi": "pi", "impedance": "impedance"}
 MOTIONS = {
     "breathing": Motion("breathing", Breathing(), {"respiration": 0.2, "heart": 1.0}),
     "heart": Motion("heart", HeartMotion(), {"respiration": 0.2, "heart": 1.2}),
@@ -48,8 +50,8 @@ def main() -> None:
                 f"{doubled[1]:5.2f}  ({feasible}/{len(trials)} feasible, "
                 f"{time.perf_counter() - start:.0f} s)"
             )
-            if family in BASELINES:
-                tuned[experiment][family] = dict(best.candidate.settings)
+            if family in STORED:
+                tuned[experiment][STORED[family]] = dict(best.candidate.settings)
     if arguments.write:
         TUNED_PATH.write_text(json.dumps(tuned, indent=2) + "\n")
         print(f"wrote {TUNED_PATH}")

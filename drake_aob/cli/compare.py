@@ -24,7 +24,7 @@ from drake_aob.cli.common import (
 )
 from drake_aob.cli.simulate import CONTROLLER_CHOICES
 
-DEFAULT_CONTROLLERS = "aob,aob_periodic,aob_feedforward,aob_elastic,pi,impedance,off"
+DEFAULT_CONTROLLERS = "aob,aob_tuned,aob_periodic,aob_feedforward,aob_elastic,pi,impedance,off"
 
 COLUMNS = [
     ("compensation_ratio", "comp. p2p", "{:9.1%}"),

@@ -17,6 +17,7 @@ from drake_aob.cli.common import add_output_arguments, finite_float, writable_pa
 #: command line does not import pydrake.
 CONTROLLER_CHOICES = (
     "aob",
+    "aob_tuned",
     "aob_periodic",
     "aob_feedforward",
     "aob_elastic",

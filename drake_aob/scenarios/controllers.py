@@ -11,6 +11,7 @@ each name sets the fields of ``controller`` that make it, on top of the preset o
   ``python examples/recorded_heart.py --tune`` with the best worst-case compensation over the
   test beds among the designs whose whole loop keeps PM >= 30 deg and GM >= 2 on the nominal
   tissue and with beta doubled, trading 0.5 % of it for 8 deg of nominal phase margin;
+* ``aob_tuned``: the paper's AOB with the rise time and Qp that the tuning procedure found;
 * ``aob_elastic``, ``pi``, ``impedance``: the baselines of :mod:`drake_aob.design.controllers`,
   with the settings that ``drake-aob tune``'s procedure found for the experiment
   (``tuned_controllers.json`` beside this module, written by ``python
@@ -91,9 +92,9 @@ def _aob_feedforward(scenario: Scenario) -> None:
     )
 
 
-def _baseline(kind: str) -> Callable[[Scenario], None]:
+def _tuned(kind: str, name: str) -> Callable[[Scenario], None]:
     def apply(scenario: Scenario) -> None:
-        apply_settings(scenario, kind, tuned_settings(scenario.name, kind))
+        apply_settings(scenario, kind, tuned_settings(scenario.name, name))
 
     return apply
 
@@ -106,11 +107,12 @@ def _off(scenario: Scenario) -> None:
 #: Controller name -> what it sets.
 CONTROLLERS: dict[str, Callable[[Scenario], None]] = {
     "aob": _aob,
+    "aob_tuned": _tuned("aob", "aob_tuned"),
     "aob_periodic": _aob_periodic,
     "aob_feedforward": _aob_feedforward,
-    "aob_elastic": _baseline("aob_elastic"),
-    "pi": _baseline("pi"),
-    "impedance": _baseline("impedance"),
+    "aob_elastic": _tuned("aob_elastic", "aob_elastic"),
+    "pi": _tuned("pi", "pi"),
+    "impedance": _tuned("impedance", "impedance"),
     "off": _off,
 }
 
