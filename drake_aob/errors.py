@@ -11,7 +11,16 @@ import math
 
 
 class DrakeAobError(ValueError):
-    """Base class of the library's input errors (a ``ValueError``)."""
+    """Base class of the library's input errors (a ``ValueError``).
+
+    Subclasses with their own constructor keep its arguments in ``_arguments``, so that an error
+    raised in a worker process pickles back to the caller unchanged.
+    """
+
+    _arguments: tuple | None = None
+
+    def __reduce__(self):
+        return type(self), self.args if self._arguments is None else self._arguments
 
 
 class InvalidParameterError(DrakeAobError):
@@ -28,6 +37,7 @@ class InvalidParameterError(DrakeAobError):
     """
 
     def __init__(self, field: str, value: object, allowed: str) -> None:
+        self._arguments = (field, value, allowed)
         self.field = field
         self.value = value
         self.allowed = allowed
@@ -46,6 +56,7 @@ class InvalidDataError(DrakeAobError):
     """
 
     def __init__(self, source: str, problem: str) -> None:
+        self._arguments = (source, problem)
         self.source = source
         self.problem = problem
         super().__init__(f"{source}: {problem}")
@@ -67,6 +78,7 @@ class InvalidSignalError(DrakeAobError):
     """
 
     def __init__(self, signal: str, value: float, allowed: str, time: float | None = None) -> None:
+        self._arguments = (signal, value, allowed, time)
         self.signal = signal
         self.value = value
         self.allowed = allowed

@@ -26,6 +26,7 @@ def test_json_has_every_model_with_si_parameters(run_cli):
         "maxwell",
         "hunt_crossley",
         "fractional",
+        "prony",
     }
     kb = report["models"]["kelvin_boltzmann"]
     assert set(kb["parameters"]) == {"alpha", "beta", "gamma"}
@@ -83,7 +84,7 @@ def test_plot_is_written_and_never_overwritten_unasked(run_cli, tmp_path):
 @pytest.mark.parametrize(
     ("content", "expected"),
     [
-        ("t,x\n0,0\n", "lacks column"),
+        ("t,x\n0,0\n", "lacks a force column"),
         ("t,x,f\n" + "".join(f"{i * 1e-3},0.01,nan\n" for i in range(30)), "line 2"),
     ],
 )

@@ -22,6 +22,7 @@ from drake_aob.tissue.models import (
     KelvinBoltzmann,
     KelvinVoigt,
     Maxwell,
+    Prony,
 )
 from drake_aob.tissue.relaxation_data import RelaxationTest
 from drake_aob.tissue.specimens import SPECIMENS, RelaxationProtocol, generate_relaxation_tests
@@ -42,15 +43,19 @@ def clean_test(model) -> RelaxationTest:
         KelvinBoltzmann(27.0, 190.0, 0.0345),
         Maxwell(500.0, 20.0),
         HuntCrossley(1000.0, 300.0),
-        Fractional(150.0),
+        # Its memory spans the record, as identification gives it by default.
+        Fractional(150.0, memory_length=CLEAN.duration),
+        Prony(150.0, 80.0, 40.0, tau1=0.03, tau2=0.8),
     ],
     ids=lambda model: model.name,
 )
 def test_noise_free_data_identify_back_to_the_parameters(truth):
     result = identify(clean_test(truth), type(truth))
     for name, value in truth.parameters().items():
-        assert result.model.parameters()[name] == pytest.approx(value, rel=1e-6), name
-    assert result.mean_abs_error < 1e-9
+        # The Prony series' times come from a nonlinear search: to its tolerance.
+        tolerance = 1e-3 if isinstance(truth, Prony) else 1e-6
+        assert result.model.parameters()[name] == pytest.approx(value, rel=tolerance), name
+    assert result.mean_abs_error < (1e-4 if isinstance(truth, Prony) else 1e-9)
 
 
 @settings(max_examples=25, deadline=None)
@@ -89,7 +94,10 @@ def test_identify_all_ranks_the_ground_truth_model_best_on_a_virtual_specimen():
     tests, _ = generate_relaxation_tests(specimen.model, specimen.protocol, 2, seed=3)
     results = identify_all(tests[0])
     errors = {name: r.mean_abs_error for name, r in results.items()}
-    assert min(errors, key=errors.get) == "kelvin_boltzmann"
+    # Among the paper's six; the Prony series contains KB (one branch) and fits as well.
+    paper = {name: error for name, error in errors.items() if name != "prony"}
+    assert min(paper, key=paper.get) == "kelvin_boltzmann"
+    assert errors["prony"] == pytest.approx(errors["kelvin_boltzmann"], rel=0.05)
     assert errors["kelvin_boltzmann"] < 1.2 * specimen.protocol.force_noise_std  # noise level
     # The paper's qualitative findings that a KB ground truth makes expected:
     assert errors["maxwell"] == max(errors.values())  # relaxes to zero under a held step

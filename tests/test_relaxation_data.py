@@ -52,7 +52,7 @@ def test_write_then_read_round_trips_and_refuses_to_overwrite(tmp_path):
 @pytest.mark.parametrize(
     ("header", "edit", "message"),
     [
-        ("t,x", None, r"line 1: header lacks column\(s\) f"),
+        ("t,x", None, r"line 1: header lacks a force column: f or f_N, f_mN, f_kN"),
         (
             "t,x,f",
             lambda b: b[7].__setitem__(1, "nan"),

@@ -17,6 +17,7 @@ from drake_aob.tissue.models import (
     KelvinBoltzmann,
     KelvinVoigt,
     Maxwell,
+    Prony,
     fractional_step_response,
     model_class,
 )
@@ -43,7 +44,7 @@ def trajectories(draw) -> np.ndarray:
     return values
 
 
-def test_registry_has_the_six_models_in_the_papers_order():
+def test_registry_has_the_six_models_in_the_papers_order_then_prony():
     assert list(MODELS) == [
         "elastic",
         "kelvin_voigt",
@@ -51,6 +52,7 @@ def test_registry_has_the_six_models_in_the_papers_order():
         "maxwell",
         "hunt_crossley",
         "fractional",
+        "prony",
     ]
     assert model_class("maxwell") is Maxwell
     with pytest.raises(InvalidParameterError, match="model"):
@@ -205,6 +207,7 @@ def test_parameters_round_trip_through_their_json_names(name):
         "maxwell": Maxwell(400.0, 4.0),
         "hunt_crossley": HuntCrossley(800.0, 50.0),
         "fractional": Fractional(150.0),
+        "prony": Prony(150.0, 80.0, 40.0, 0.03, 0.8),
     }
     model = examples[name]
     assert cls.from_parameters(model.parameters()) == model

@@ -30,7 +30,7 @@ def plot_force_estimates(
     shown = list(range(min(len(tests), max_tests)))
     columns = 2 if predicted else 1
     figure, axes = new_figure(len(shown), columns, width=6.5, height=3.0)
-    colours = dict(zip(MODELS, ("C0", "C1", "C2", "C3", "C4", "C5"), strict=True))
+    colours = {name: f"C{index}" for index, name in enumerate(MODELS)}
     for row, index in enumerate(shown):
         panels = [(axes[row][0], fitted[index], "fit")]
         if predicted:

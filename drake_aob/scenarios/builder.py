@@ -272,6 +272,9 @@ def known_rate_sources(scenario: Scenario, motion: SurfaceMotion) -> KnownRates:
         respiration = initial["respiration"] = periodic.respiration_rate
     elif isinstance(motion, Breathing):
         respiration = initial["respiration"] = motion.frequency
+    elif isinstance(motion, StaticSurface):
+        # Nothing moves: the oscillators idle at nominal rates, which no motion can contradict.
+        respiration = initial["respiration"] = 0.25
     elif rhythm is not None and rhythm.has_respiration:
         respiration = rhythm.respiration_rate
         initial["respiration"] = rhythm.initial_respiration_rate
@@ -279,8 +282,8 @@ def known_rate_sources(scenario: Scenario, motion: SurfaceMotion) -> KnownRates:
         heart = initial["heart"] = periodic.heart_rate
     elif rhythm is not None and rhythm.has_heart:
         heart, initial["heart"] = rhythm, rhythm.initial_heart_rate
-    elif isinstance(motion, Breathing):
-        # Breathing has no heartbeat: the heart oscillators idle at a nominal 1 Hz.
+    elif isinstance(motion, Breathing | StaticSurface):
+        # No heartbeat: the heart oscillators idle at a nominal 1 Hz.
         heart = initial["heart"] = 1.0
     missing = [
         name for name, value in (("heart", heart), ("respiration", respiration)) if value is None

@@ -19,19 +19,43 @@ derivative of a noisy signal is ever formed by finite differences of the force:
 
 Quality measures as the paper's: the mean absolute force error of the *simulated* fitted model
 over the test (Table 2), and leave-one-out cross-validation: parameters averaged over the other
-trials predict the force of the held-out one (Fig. 4).
+trials predict the force of the held-out one (Fig. 4). Each fit also reports its error on the
+transient (the loading and the first relaxation) and on the hold separately.
+
+Beyond the paper:
+
+* **weighting** (``weight_transient``): a long hold would drown the transient that tells the
+  models apart; the hold's rows are weighted so that hold and transient weigh the same;
+* **fitted exponents** (``fit_hyperparameters``): Hunt-Crossley's ``n`` and the fractional
+  order ``r`` by nonlinear least squares around the linear solution (variable projection: for
+  each exponent the linear parameters are the least-squares ones, and a bounded scalar search
+  minimises the residual); the Prony series always fits its two relaxation times so (a grid,
+  then a simplex search in log-time), with non-negative branch stiffnesses;
+* the fractional model's Grunwald-Letnikov memory follows the record (its whole duration)
+  unless given.
 """
 
 from __future__ import annotations
 
+import itertools
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.optimize import minimize, minimize_scalar, nnls
 
 from drake_aob.errors import InvalidParameterError
-from drake_aob.tissue.models import MODELS, TissueModel, default_fixed, model_class
+from drake_aob.tissue.models import (
+    MODELS,
+    Fractional,
+    HuntCrossley,
+    Prony,
+    TissueModel,
+    default_fixed,
+    model_class,
+)
 from drake_aob.tissue.relaxation_data import RelaxationTest
 
 #: Instrumental-variable refinements after the least-squares start.
@@ -54,11 +78,15 @@ class Identification:
         Force of the fitted model simulated over the test's deformation, N.
     mean_abs_error : float
         Mean absolute difference between measured and estimated force, N (Table 2).
+    transient_error, hold_error : float
+        The same over the transient and over the hold (nan where the test has none).
     """
 
     model: TissueModel
     estimated_force: NDArray[np.float64]
     mean_abs_error: float
+    transient_error: float = math.nan
+    hold_error: float = math.nan
 
 
 def _column_scale(regressors: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -95,11 +123,94 @@ def mean_abs_error(model: TissueModel, test: RelaxationTest) -> float:
     return float(np.mean(np.abs(estimate - test.force)))
 
 
+#: Hyperparameters that identification can fit, with their search bounds.
+FITTABLE = {HuntCrossley: {"n": (0.3, 3.0)}, Fractional: {"r": (0.01, 0.95)}}
+
+
+def transient_weights(test: RelaxationTest) -> NDArray[np.float64] | None:
+    """Row weights under which the hold weighs as much as the transient (None: no hold)."""
+    mask = test.loading_mask()
+    transient, hold = int(mask.sum()), int((~mask).sum())
+    if transient == 0 or hold == 0:
+        return None
+    return np.where(mask, 1.0, transient / hold)
+
+
+def _solve(cls, regressors, target, weights) -> NDArray[np.float64]:
+    if weights is not None:
+        root = np.sqrt(weights[1:])
+        regressors, target = regressors * root[:, None], target * root
+    if cls is Prony:
+        scale = _column_scale(regressors)
+        return nnls(regressors / scale, target)[0] / scale
+    return _least_squares(regressors, target)
+
+
+def _fit_linear(cls, test, hyper, weights, instrument_iterations) -> TissueModel:
+    period = test.sample_period
+    regressors, target = cls.regression(test.deformation, test.force, period, **hyper)
+    fitted = _model_from(cls, _solve(cls, regressors, target, weights), period, hyper)
+    if cls.uses_past_force():
+        root = None if weights is None else np.sqrt(weights[1:])[:, None]
+        for _ in range(instrument_iterations):
+            simulated = fitted.simulate(test.deformation, period)
+            instruments, _ = cls.regression(test.deformation, simulated, period, **hyper)
+            if root is None:
+                coefficients = _instrumental_variables(instruments, regressors, target)
+            else:
+                coefficients = _instrumental_variables(
+                    instruments * root, regressors * root, target * root[:, 0]
+                )
+            fitted = _model_from(cls, coefficients, period, hyper)
+    return fitted
+
+
+def _residual(cls, test, hyper, weights) -> float:
+    """Weighted squared error of the linear fit for these hyperparameters (stateless models:
+    the regression residual is the simulation error)."""
+    period = test.sample_period
+    regressors, target = cls.regression(test.deformation, test.force, period, **hyper)
+    coefficients = _solve(cls, regressors, target, weights)
+    error = target - regressors @ coefficients
+    return float(np.sum(error**2 if weights is None else weights[1:] * error**2))
+
+
+def _fit_hyperparameters(cls, test, hyper, weights) -> dict[str, float]:
+    if cls is Prony:
+        period, duration = test.sample_period, max(test.duration, 10 * test.sample_period)
+        fast = np.geomspace(2 * period, duration / 5, 8)
+        candidates = [
+            (t1, t2) for t1, t2 in itertools.product(fast, fast * 10) if t2 < 3 * duration
+        ]
+
+        def cost(logs) -> float:
+            t1, t2 = np.exp(logs)
+            return _residual(cls, test, {**hyper, "tau1": t1, "tau2": t2}, weights)
+
+        start = min(candidates, key=lambda pair: cost(np.log(pair)))
+        best = minimize(cost, np.log(start), method="Nelder-Mead", options={"xatol": 1e-4})
+        tau1, tau2 = sorted(np.exp(best.x))
+        return {**hyper, "tau1": float(tau1), "tau2": float(tau2)}
+    for name, (low, high) in FITTABLE.get(cls, {}).items():
+        result = minimize_scalar(
+            lambda value, name=name, hyper=hyper: _residual(
+                cls, test, {**hyper, name: value}, weights
+            ),
+            bounds=(low, high),
+            method="bounded",
+            options={"xatol": 1e-6},
+        )
+        hyper = {**hyper, name: float(result.x)}
+    return hyper
+
+
 def identify(
     test: RelaxationTest,
     model: str | type[TissueModel],
     *,
     instrument_iterations: int = INSTRUMENT_ITERATIONS,
+    weight_transient: bool = False,
+    fit_hyperparameters: bool = False,
     **fixed: float,
 ) -> Identification:
     """Fit one model to one relaxation test.
@@ -112,6 +223,11 @@ def identify(
         Model name (``"kelvin_boltzmann"``, ...) or class.
     instrument_iterations : int
         Instrumental-variable refinements for the models with a past-force regressor.
+    weight_transient : bool
+        Weight the hold so that it counts as much as the transient (module docstring).
+    fit_hyperparameters : bool
+        Fit Hunt-Crossley's ``n`` and the fractional ``r`` instead of keeping the paper's
+        values (the Prony series always fits its relaxation times).
     **fixed : float
         Hyperparameters kept fixed, e.g. ``n=1.3`` for Hunt-Crossley; defaults from the model.
 
@@ -126,18 +242,24 @@ def identify(
     """
     cls = model_class(model) if isinstance(model, str) else model
     hyper = {**default_fixed(cls), **fixed}
-    period = test.sample_period
-    regressors, target = cls.regression(test.deformation, test.force, period, **hyper)
-    coefficients = _least_squares(regressors, target)
-    fitted = _model_from(cls, coefficients, period, hyper)
-    if cls.uses_past_force():
-        for _ in range(instrument_iterations):
-            simulated = fitted.simulate(test.deformation, period)
-            instruments, _ = cls.regression(test.deformation, simulated, period, **hyper)
-            coefficients = _instrumental_variables(instruments, regressors, target)
-            fitted = _model_from(cls, coefficients, period, hyper)
-    estimate = fitted.simulate(test.deformation, period)
-    return Identification(fitted, estimate, float(np.mean(np.abs(estimate - test.force))))
+    if cls is Fractional and "memory_length" not in fixed:
+        hyper["memory_length"] = max(test.duration, test.sample_period)
+    weights = transient_weights(test) if weight_transient else None
+    free = [name for name in FITTABLE.get(cls, {}) if name not in fixed]
+    prony_times = cls is Prony and not {"tau1", "tau2"} & set(fixed)
+    if prony_times or (fit_hyperparameters and free):
+        hyper = _fit_hyperparameters(cls, test, hyper, weights)
+    fitted = _fit_linear(cls, test, hyper, weights, instrument_iterations)
+    estimate = fitted.simulate(test.deformation, test.sample_period)
+    error = np.abs(estimate - test.force)
+    mask = test.loading_mask()
+    return Identification(
+        fitted,
+        estimate,
+        float(np.mean(error)),
+        float(np.mean(error[mask])) if mask.any() else math.nan,
+        float(np.mean(error[~mask])) if (~mask).any() else math.nan,
+    )
 
 
 def _model_from(cls: type[TissueModel], coefficients, period: float, hyper: dict) -> TissueModel:
@@ -150,7 +272,12 @@ def _model_from(cls: type[TissueModel], coefficients, period: float, hyper: dict
 
 
 def identify_all(
-    test: RelaxationTest, models: Iterable[str] | None = None, **fixed: float
+    test: RelaxationTest,
+    models: Iterable[str] | None = None,
+    *,
+    weight_transient: bool = False,
+    fit_hyperparameters: bool = False,
+    **fixed: float,
 ) -> dict[str, Identification | IdentificationError]:
     """Fit every model; a non-physical fit maps to its :class:`IdentificationError`."""
     results: dict[str, Identification | IdentificationError] = {}
@@ -158,7 +285,13 @@ def identify_all(
         cls = model_class(name)
         own = {key: value for key, value in fixed.items() if key in cls.fixed_fields}
         try:
-            results[name] = identify(test, cls, **own)
+            results[name] = identify(
+                test,
+                cls,
+                weight_transient=weight_transient,
+                fit_hyperparameters=fit_hyperparameters,
+                **own,
+            )
         except IdentificationError as error:
             results[name] = error
     return results

@@ -584,6 +584,111 @@ class Fractional(TissueModel):
         )
 
 
+@dataclass(frozen=True)
+class Prony(TissueModel):
+    """Two-branch generalized Maxwell (Prony series), the materials-science reference.
+
+    A spring ``k_inf`` in parallel with two Maxwell branches (spring ``k_i``, relaxation time
+    ``tau_i``): the relaxation modulus is ``k_inf + k1 exp(-t/tau1) + k2 exp(-t/tau2)``, and
+
+        F(s) = (k_inf + k1 tau1 s / (tau1 s + 1) + k2 tau2 s / (tau2 s + 1)) X(s).
+
+    With one branch it is the Kelvin-Boltzmann model (``beta = k_inf``, ``gamma = tau``,
+    ``alpha = (k_inf + k) tau``); the second branch holds a slower relaxation, which a long hold
+    reveals. Each branch ``k_i - k_i / (tau_i s + 1)`` is discretised exactly under the
+    first-order hold; for given relaxation times the model is linear in the stiffnesses (the
+    regression), and identification fits the times by nonlinear least squares around it.
+
+    Parameters
+    ----------
+    k_inf : float
+        Equilibrium stiffness, N/m, > 0.
+    k1, k2 : float
+        Branch stiffnesses, N/m, >= 0.
+    tau1, tau2 : float
+        Relaxation times, s, > 0.
+    """
+
+    k_inf: float
+    k1: float
+    k2: float
+    tau1: float = 0.05
+    tau2: float = 5.0
+
+    name: ClassVar[str] = "prony"
+    title: ClassVar[str] = "Prony (2 branches)"
+    units: ClassVar[dict[str, str]] = {
+        "k_inf": "N/m",
+        "k1": "N/m",
+        "k2": "N/m",
+        "tau1": "s",
+        "tau2": "s",
+    }
+    num_states: ClassVar[int] = 2
+    fixed_fields: ClassVar[tuple[str, ...]] = ("tau1", "tau2")
+    stiffness_field: ClassVar[str] = "k_inf"
+
+    def __post_init__(self) -> None:
+        require_positive("k_inf", self.k_inf, "N/m")
+        require_non_negative("k1", self.k1, "N/m")
+        require_non_negative("k2", self.k2, "N/m")
+        require_positive("tau1", self.tau1, "s")
+        require_positive("tau2", self.tau2, "s")
+
+    @staticmethod
+    def branch_response(x: FloatArray, tau: float, sample_period: float) -> FloatArray:
+        """Force of a unit-stiffness branch, ``1 - 1 / (tau s + 1)``, under ``x`` from rest."""
+        a, b0, b1 = first_order_hold_coefficients(1.0, -1.0, tau, sample_period)
+        return _simulate_first_order(a, b0, b1, x, 0.0)
+
+    def simulate(self, deformation, sample_period):
+        x = _as_trajectory(deformation)
+        return (
+            self.k_inf * x
+            + self.k1 * self.branch_response(x, self.tau1, sample_period)
+            + self.k2 * self.branch_response(x, self.tau2, sample_period)
+        )
+
+    @classmethod
+    def regression(
+        cls, deformation, force, sample_period, tau1: float = 0.05, tau2: float = 5.0, **fixed
+    ):
+        x = _as_trajectory(deformation)
+        basis = np.column_stack(
+            [
+                x,
+                cls.branch_response(x, tau1, sample_period),
+                cls.branch_response(x, tau2, sample_period),
+            ]
+        )
+        return basis[1:], np.asarray(force, dtype=float)[1:]
+
+    @classmethod
+    def from_coefficients(
+        cls, coefficients, sample_period, tau1: float = 0.05, tau2: float = 5.0, **fixed
+    ):
+        k_inf, k1, k2 = (float(value) for value in np.asarray(coefficients, dtype=float))
+        return cls(k_inf=k_inf, k1=k1, k2=k2, tau1=tau1, tau2=tau2)
+
+    def force(self, deformation, deformation_rate, state, stiffness_scale=1.0):
+        # Each branch carries v_i = k_i / (tau_i s + 1) x: its force is k_i x - v_i.
+        return (
+            (stiffness_scale * self.k_inf + self.k1 + self.k2) * deformation - state[0] - state[1]
+        )
+
+    def state_derivative(self, deformation, deformation_rate, state, stiffness_scale=1.0):
+        return [
+            (self.k1 * deformation - state[0]) / self.tau1,
+            (self.k2 * deformation - state[1]) / self.tau2,
+        ]
+
+    def rest_state(self, deformation: float = 0.0) -> list[float]:
+        return [self.k1 * deformation, self.k2 * deformation]
+
+    def free_deformation(self, state, stiffness_scale=1.0):
+        return (state[0] + state[1]) / (stiffness_scale * self.k_inf + self.k1 + self.k2)
+
+
 def grunwald_letnikov_weights(order: float, memory_samples: int) -> FloatArray:
     """Grunwald-Letnikov weights ``w_0 .. w_m`` of a derivative of order ``order``."""
     j = np.arange(1, memory_samples + 1, dtype=float)
@@ -607,10 +712,11 @@ def fractional_step_response(G: float, order: float, time: FloatArray, height: f
     return G * height * np.power(time, -order) / special.gamma(1.0 - order)
 
 
-#: The six models by their command-line / JSON name, in the paper's order.
+#: The six models of the paper by their command-line / JSON name, in the paper's order, and
+#: the two-branch Prony series, the materials-science reference, beside them.
 MODELS: dict[str, type[TissueModel]] = {
     model.name: model
-    for model in (Elastic, KelvinVoigt, KelvinBoltzmann, Maxwell, HuntCrossley, Fractional)
+    for model in (Elastic, KelvinVoigt, KelvinBoltzmann, Maxwell, HuntCrossley, Fractional, Prony)
 }
 
 
@@ -636,6 +742,7 @@ __all__ = [
     "KelvinBoltzmann",
     "KelvinVoigt",
     "Maxwell",
+    "Prony",
     "TissueModel",
     "default_fixed",
     "fractional_derivative",
