@@ -1,13 +1,18 @@
-"""Fit the tissue models of the paper's Table 1 to relaxation tests (CSV: t [s], x [m], f [N]).
+"""Fit the tissue models of the paper's Table 1 (and a Prony series) to relaxation tests.
 
-Prints a table like the paper's Table 2: each model's parameters and the mean absolute error of its
-simulated force (mean +- std over files when several are given). --cross-validate adds the
-leave-one-out error of Fig. 4 (parameters averaged over the other files).
+Reads CSV files as instruments write them: columns t, x, f in s, m, N, or unit-suffixed
+(t_ms, x_mm, f_mN, ...), or a units row under the header, or any header with --columns and
+--units; comma, semicolon or tab separators (decimal commas with the latter two). --resample
+puts a glitched clock on a uniform grid; --decimate auto thins a long record where that loses
+nothing. Prints a table like the paper's Table 2: each model's parameters and the mean absolute
+error of its simulated force (mean +- std over files when several are given), on the whole
+record, the transient and the hold. --cross-validate adds the leave-one-out error of Fig. 4.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 from typing import Any
 
@@ -27,7 +32,52 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="leave-one-out prediction error (needs >= 2 files)",
     )
+    reading = parser.add_argument_group("reading instrument files")
+    reading.add_argument(
+        "--columns",
+        type=mapping,
+        metavar="t=NAME,x=NAME,f=NAME",
+        help="the file's columns for time, deformation and force",
+    )
+    reading.add_argument(
+        "--units", type=mapping, metavar="t=s,x=mm,f=N", help="the units of those columns"
+    )
+    reading.add_argument(
+        "--resample",
+        metavar="DT|auto",
+        help="interpolate onto a uniform grid of DT s (auto: the median interval)",
+    )
+    reading.add_argument(
+        "--decimate",
+        metavar="auto|N",
+        help="thin a long record for the fit (auto: where the deformation path keeps 0.5 %%)",
+    )
+    fitting = parser.add_argument_group("fitting")
+    fitting.add_argument(
+        "--weight-transient",
+        action="store_true",
+        help="weight the hold so that it counts as much as the transient",
+    )
+    fitting.add_argument(
+        "--fit-exponents",
+        action="store_true",
+        help="fit Hunt-Crossley's n and the fractional r (instead of the paper's 1.26, 0.125)",
+    )
     add_output_arguments(parser)
+
+
+def mapping(text: str) -> dict[str, str]:
+    """argparse type: ``t=...,x=...,f=...`` (any subset)."""
+    result = {}
+    for item in text.split(","):
+        key, separator, value = item.partition("=")
+        key, value = key.strip(), value.strip()
+        if not separator or key not in ("t", "x", "f") or not value or key in result:
+            raise argparse.ArgumentTypeError(
+                f"{text!r}: give t=..., x=..., f=... (each at most once)"
+            )
+        result[key] = value
+    return result
 
 
 def run(arguments: argparse.Namespace) -> int:
@@ -49,12 +99,42 @@ def run(arguments: argparse.Namespace) -> int:
             "--cross-validate", f"{len(arguments.files)} file", "used with >= 2 files"
         )
     plot_path = writable_path(arguments.plot, arguments.overwrite) if arguments.plot else None
-    tests = [read_relaxation_csv(path) for path in arguments.files]
-    per_file = [identify_all(test, names) for test in tests]
+    resample: float | str | None = arguments.resample
+    if resample not in (None, "auto"):
+        try:
+            resample = float(resample)
+        except ValueError:
+            raise InvalidParameterError(
+                "--resample", resample, "a time step in s, or auto"
+            ) from None
+    decimate: int | str | None = arguments.decimate
+    if decimate not in (None, "auto"):
+        try:
+            decimate = int(decimate)
+        except ValueError:
+            raise InvalidParameterError(
+                "--decimate", decimate, "an integer >= 1, or auto"
+            ) from None
+    tests = [
+        read_relaxation_csv(
+            path,
+            columns=arguments.columns,
+            units=arguments.units,
+            resample=resample,
+            decimate=decimate,
+        )
+        for path in arguments.files
+    ]
+    options = {
+        "weight_transient": arguments.weight_transient,
+        "fit_hyperparameters": arguments.fit_exponents,
+    }
+    per_file = [identify_all(test, names, **options) for test in tests]
 
     report: dict[str, Any] = {
         "files": [str(path) for path in arguments.files],
         "sample_period_s": [test.sample_period for test in tests],
+        "notes": {test.source: list(test.notes) for test in tests if test.notes},
         "models": {},
     }
     predicted: list[dict[str, Any]] = [{} for _ in tests]
@@ -81,13 +161,21 @@ def run(arguments: argparse.Namespace) -> int:
             "units": MODELS[name].units,
             "mean_abs_error_N": float(errors.mean()),
             "mean_abs_error_std_N": float(errors.std()),
+            "transient_error_N": _mean_or_none([r.transient_error for r in results]),
+            "hold_error_N": _mean_or_none([r.hold_error for r in results]),
             "per_file": [
-                {"file": test.source, "parameters": p, "mean_abs_error_N": r.mean_abs_error}
+                {
+                    "file": test.source,
+                    "parameters": p,
+                    "mean_abs_error_N": r.mean_abs_error,
+                    "transient_error_N": _finite_or_none(r.transient_error),
+                    "hold_error_N": _finite_or_none(r.hold_error),
+                }
                 for test, p, r in zip(tests, parameters, results, strict=True)
             ],
         }
         if arguments.cross_validate:
-            validation = cross_validate(tests, name)
+            validation = cross_validate(tests, name, **options)
             entry["cross_validation"] = {
                 "mean_abs_error_N": float(validation.mean_abs_errors.mean()),
                 "mean_abs_error_std_N": float(validation.mean_abs_errors.std()),
@@ -109,6 +197,9 @@ def run(arguments: argparse.Namespace) -> int:
     if arguments.json:
         print_json(report)
     else:
+        for source, notes in report["notes"].items():
+            for note in notes:
+                print(f"{source}: {note}")
         print(format_table(report, several=len(tests) > 1))
     if plot_path is not None:
         from drake_aob.plots.tissue import plot_force_estimates
@@ -129,6 +220,15 @@ def run(arguments: argparse.Namespace) -> int:
     return 0
 
 
+def _finite_or_none(value: float) -> float | None:
+    return float(value) if math.isfinite(value) else None
+
+
+def _mean_or_none(values: list[float]) -> float | None:
+    finite = [value for value in values if math.isfinite(value)]
+    return float(sum(finite) / len(finite)) if finite else None
+
+
 def _format_parameter(value: float, std: float | None) -> str:
     """``value`` to 4 significant digits, with ``+-std`` to 2 when several files were fitted."""
     return f"{value:.4g}" if std is None else f"{value:.4g}±{std:.2g}"
@@ -143,6 +243,7 @@ def format_table(report: dict[str, Any], *, several: bool) -> str:
 
     has_validation = any("cross_validation" in entry for entry in report["models"].values())
     header = f"{'Model':<17} {'Parameters (SI units)':<{PARAMETER_WIDTH}} {'Mean error (N)':>16}"
+    header += f" {'transient':>9} {'hold':>7}"
     if has_validation:
         header += f" {'Cross-valid. (N)':>17}"
     lines = [header, "-" * len(header)]
@@ -163,6 +264,9 @@ def format_table(report: dict[str, Any], *, several: bool) -> str:
         if several:
             error += f" ± {entry['mean_abs_error_std_N']:.4f}"
         line = f"{title:<17} {', '.join(parts):<{PARAMETER_WIDTH}} {error:>16}"
+        for key, width in (("transient_error_N", 9), ("hold_error_N", 7)):
+            value = entry[key]
+            line += f" {value:>{width}.4f}" if value is not None else f" {'-':>{width}}"
         if has_validation:
             validation = entry["cross_validation"]
             line += (

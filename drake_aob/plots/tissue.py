@@ -12,38 +12,51 @@ from drake_aob.tissue.models import MODELS
 from drake_aob.tissue.relaxation_data import RelaxationTest
 
 
+def _log_time(test: RelaxationTest) -> tuple[np.ndarray, np.ndarray]:
+    """Time since the loading began (s) and the samples after it, for a log-time axis."""
+    moving = np.flatnonzero(test.loading_mask())
+    start = test.time[moving[0]] if moving.size else test.time[0]
+    keep = test.time > start
+    return test.time[keep] - start, keep
+
+
 def plot_force_estimates(
     tests: Sequence[RelaxationTest],
     fitted: Sequence[Mapping[str, np.ndarray]],
     path: Path,
     *,
     predicted: Sequence[Mapping[str, np.ndarray]] | None = None,
-    max_tests: int = 2,
-    time_window: float = 2.0,
 ) -> Path:
-    """One panel per test (Fig. 3) and, with ``predicted``, one per cross-validation (Fig. 4).
+    """For every test, the whole record on a log-time axis (the loading and the long relaxation
+    alike) with each fitted model, and the residuals; with ``predicted``, the cross-validated
+    forces too (Figs. 3 and 4).
 
     ``fitted[i][name]`` is the force of model ``name`` fitted to ``tests[i]``; ``predicted[i]``
-    the force its leave-one-out averaged model predicts on ``tests[i]``. The panels show the
-    first ``time_window`` seconds, where the models differ (the transient and early relaxation).
+    the force its leave-one-out averaged model predicts on ``tests[i]``.
     """
-    shown = list(range(min(len(tests), max_tests)))
-    columns = 2 if predicted else 1
-    figure, axes = new_figure(len(shown), columns, width=6.5, height=3.0)
+    columns = 3 if predicted else 2
+    figure, axes = new_figure(len(tests), columns, width=5.2, height=3.0)
     colours = {name: f"C{index}" for index, name in enumerate(MODELS)}
-    for row, index in enumerate(shown):
-        panels = [(axes[row][0], fitted[index], "fit")]
+    for row, test in enumerate(tests):
+        time, keep = _log_time(test)
+        panels = [(axes[row][0], fitted[row], "fit")]
         if predicted:
-            panels.append((axes[row][1], predicted[index], "cross-validation"))
+            panels.append((axes[row][2], predicted[row], "cross-validation"))
         for axis, forces, label in panels:
-            test = tests[index]
-            axis.plot(test.time, test.force, color="k", lw=1.2, label="measured")
+            axis.semilogx(time, test.force[keep], color="k", lw=1.2, label="measured")
             for name, force in forces.items():
-                axis.plot(test.time, force, color=colours[name], lw=1.0, label=MODELS[name].title)
+                axis.semilogx(
+                    time, force[keep], color=colours[name], lw=0.9, label=MODELS[name].title
+                )
             axis.set_title(f"{Path(test.source).name}: {label}", fontsize=9)
-            axis.set_xlim(test.time[0], min(test.time[-1], test.time[0] + time_window))
-            axis.set_xlabel("time (s)")
-            axis.set_ylabel("force (N)")
-            axis.grid(alpha=0.3)
+            axis.set(xlabel="time since loading began (s)", ylabel="force (N)")
+            axis.grid(alpha=0.3, which="both")
+        residuals = axes[row][1]
+        for name, force in fitted[row].items():
+            residuals.semilogx(time, force[keep] - test.force[keep], color=colours[name], lw=0.7)
+        residuals.axhline(0.0, color="k", lw=0.6)
+        residuals.set_title(f"{Path(test.source).name}: residual (model - measured)", fontsize=9)
+        residuals.set(xlabel="time since loading began (s)", ylabel="force error (N)")
+        residuals.grid(alpha=0.3, which="both")
     axes[0][0].legend(fontsize=7, ncol=2)
     return save_figure(figure, path)

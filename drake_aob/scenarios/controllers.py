@@ -13,9 +13,10 @@ each name sets the fields of ``controller`` that make it, on top of the preset o
   tissue and with beta doubled, trading 0.5 % of it for 8 deg of nominal phase margin;
 * ``aob_tuned``: the paper's AOB with the rise time and Qp that the tuning procedure found;
 * ``aob_elastic``, ``pi``, ``impedance``: the baselines of :mod:`drake_aob.design.controllers`,
-  with the settings that ``drake-aob tune``'s procedure found for the experiment
+  with the settings that ``drake-aob tune``'s procedure found for the motion
   (``tuned_controllers.json`` beside this module, written by ``python
-  examples/tune_baselines.py --write``; the static experiment takes the breathing tuning) and
+  examples/tune_baselines.py --write``: the breathing tuning for static and breathing tissue,
+  the synthetic-heart tuning for every heart motion) and
   the on-line stiffness estimator off (they have no KB model to re-design);
 * ``off``: no force control, the robot holds its depth (the reference of every ratio).
 """
@@ -68,10 +69,12 @@ def apply_settings(
     return scenario
 
 
-def tuned_settings(experiment: str, name: str) -> dict[str, float]:
-    """The tuned settings of baseline ``name`` for ``experiment`` (static: breathing's)."""
+def tuned_settings(scenario: Scenario, name: str) -> dict[str, float]:
+    """The tuned settings of ``name`` for the scenario's motion: the breathing tuning for static
+    and breathing tissue, the heart tuning for any heart motion (synthetic, realistic,
+    recorded)."""
     tuned = json.loads(TUNED_PATH.read_text())
-    key = "breathing" if experiment not in tuned else experiment
+    key = "breathing" if scenario.motion.kind in ("static", "breathing") else "heart"
     return dict(tuned[key][name])
 
 
@@ -94,7 +97,7 @@ def _aob_feedforward(scenario: Scenario) -> None:
 
 def _tuned(kind: str, name: str) -> Callable[[Scenario], None]:
     def apply(scenario: Scenario) -> None:
-        apply_settings(scenario, kind, tuned_settings(scenario.name, name))
+        apply_settings(scenario, kind, tuned_settings(scenario, name))
 
     return apply
 

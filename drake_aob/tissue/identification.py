@@ -25,7 +25,10 @@ transient (the loading and the first relaxation) and on the hold separately.
 Beyond the paper:
 
 * **weighting** (``weight_transient``): a long hold would drown the transient that tells the
-  models apart; the hold's rows are weighted so that hold and transient weigh the same;
+  models apart; the hold's rows are weighted so that hold and transient weigh the same. For
+  the models fitted by output error (the regressors hold only the deformation) that moves the
+  force error from the transient to the hold; for KB and Maxwell, fitted on their difference
+  equation, it weights the equation error, whose effect on the force error is not monotone;
 * **fitted exponents** (``fit_hyperparameters``): Hunt-Crossley's ``n`` and the fractional
   order ``r`` by nonlinear least squares around the linear solution (variable projection: for
   each exponent the linear parameters are the least-squares ones, and a bounded scalar search

@@ -616,7 +616,7 @@ class Prony(TissueModel):
     tau2: float = 5.0
 
     name: ClassVar[str] = "prony"
-    title: ClassVar[str] = "Prony (2 branches)"
+    title: ClassVar[str] = "Prony (2-branch)"
     units: ClassVar[dict[str, str]] = {
         "k_inf": "N/m",
         "k1": "N/m",

@@ -107,15 +107,15 @@ class RelaxationTest:
         return float(self.time[-1] - self.time[0])
 
     def loading_mask(self) -> NDArray[np.bool_]:
-        """The transient: from the first change of the deformation until 1 s (or a tenth of
-        the hold, if longer) after its last change; the rest is the hold."""
+        """The transient: from the first change of the deformation until 1 s (or five loading
+        durations, if longer) after its last change; the rest is the hold."""
         step = np.abs(np.diff(self.deformation, prepend=self.deformation[0]))
         moving = np.flatnonzero(step > 1e-4 * max(float(np.ptp(self.deformation)), 1e-30))
         mask = np.zeros(self.time.size, dtype=bool)
         if moving.size == 0:
             return mask
         end = self.time[moving[-1]]
-        settle = max(1.0, 0.1 * (self.time[-1] - end))
+        settle = max(1.0, 5.0 * (end - self.time[moving[0]]))
         mask[moving[0] : int(np.searchsorted(self.time, end + settle, side="right"))] = True
         return mask
 
