@@ -439,6 +439,9 @@ class RecordedMotion(SurfaceMotion):
         return self._spline(local), rate
 
 
+#: Largest surface motion (m, peak to peak) a recording plausibly has: beyond, the unit is wrong.
+MAX_PLAUSIBLE_MOTION = 0.1
+
 #: Optional rhythm columns of a motion CSV.
 RHYTHM_COLUMNS = ("heart_rate", "respiration_rate", "r_peak", "ventilation_phase")
 
@@ -473,6 +476,12 @@ def read_motion_csv(
     require_positive("speed", speed)
     time = table.values["t"]
     check_increasing_time(table.source, time, table.lines)
+    if time.size >= 4 and "z" in table.values and np.ptp(table.values["z"]) > MAX_PLAUSIBLE_MOTION:
+        raise InvalidDataError(
+            table.source,
+            f"column 'z' spans {np.ptp(table.values['z']):g} m, not plausible for tissue surface "
+            f"motion (> {MAX_PLAUSIBLE_MOTION:g} m): is it in mm? name the column z_mm",
+        )
     time = time / speed
     height = table.values["z"] if "z" in table.values else 1e-3 * table.values["z_mm"]
     rhythm = _read_rhythm(table.source, time - time[0], table.values, table.lines, speed)

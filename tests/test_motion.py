@@ -219,3 +219,11 @@ def test_bad_rhythm_columns_name_line_and_range(tmp_path, column, value, message
     with pytest.raises(InvalidDataError, match=re.escape(message)) as error:
         read_motion_csv(path)
     assert "line 5" in str(error.value)
+
+
+def test_a_recording_in_mm_under_z_is_refused_with_a_hint(tmp_path):
+    time = np.arange(0.0, 2.0, 0.01)
+    path = tmp_path / "mm.csv"
+    path.write_text("t,z\n" + "\n".join(f"{t},{50 + 3 * np.sin(7 * t)}" for t in time) + "\n")
+    with pytest.raises(InvalidDataError, match="name the column z_mm"):
+        read_motion_csv(path)

@@ -256,7 +256,7 @@ def format_table(report: dict[str, Any], *, several: bool) -> str:
         parts = []
         for key, value in entry["parameters"].items():
             if key in fixed:
-                parts.append(f"{key}={value:g}")
+                parts.append(f"{key}={value:.4g}")
             else:
                 std = entry["parameters_std"][key] if several else None
                 parts.append(f"{key}={_format_parameter(value, std)}")

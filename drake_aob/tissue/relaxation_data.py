@@ -50,6 +50,8 @@ REQUIRED_COLUMNS = ("t", "x", "f")
 MIN_SAMPLES = 20
 #: Smallest deformation range (m) that counts as an excitation.
 MIN_DEFORMATION_RANGE = 1e-6
+#: Largest deformation (m) a soft-tissue test plausibly has: beyond it, the unit is wrong.
+MAX_PLAUSIBLE_DEFORMATION = 0.5
 #: Default allowed deviation of a sample interval from the median one (fraction).
 PERIOD_TOLERANCE = 0.01
 #: Records longer than this are decimated for the fit when asked (``decimate="auto"``).
@@ -158,6 +160,15 @@ def validate_samples(
             f"{period:.6g} s by more than {100 * period_tolerance:g} % (time must be uniform; "
             "--resample DT or --resample auto puts the samples on a uniform grid)",
         )
+    largest = float(np.max(np.abs(deformation)))
+    if largest > MAX_PLAUSIBLE_DEFORMATION:
+        index = int(np.argmax(np.abs(deformation)))
+        raise InvalidDataError(
+            source,
+            f"{where(index)}: deformation {deformation[index]:g} m is not plausible for a "
+            f"tissue test (> {MAX_PLAUSIBLE_DEFORMATION:g} m): is 'x' in mm? name the column "
+            "x_mm, add a units row, or pass --units x=mm",
+        )
     spread = float(np.ptp(deformation))
     if spread < MIN_DEFORMATION_RANGE:
         raise InvalidDataError(
@@ -167,6 +178,16 @@ def validate_samples(
         )
     if float(np.ptp(force)) == 0.0:
         raise InvalidDataError(source, "no excitation: force 'f' is constant")
+    deepest = int(np.argmax(deformation))
+    if (
+        deformation[deepest] > 0.0
+        and np.median(force[deformation > 0.5 * deformation[deepest]]) < 0
+    ):
+        raise InvalidDataError(
+            source,
+            f"{where(deepest)}: force {force[deepest]:g} N is negative where the tool is deepest "
+            "(compression is positive here): negate the force column (or the deformation)",
+        )
 
 
 def _canonical_unit(quantity: str, unit: str) -> str:
