@@ -207,6 +207,6 @@ def test_implausible_units_and_negated_force_are_refused_with_a_hint(tmp_path):
     time, x = ramp_and_hold(0.1)
     with pytest.raises(InvalidDataError, match=r"not plausible .* --units x=mm"):
         read_relaxation_csv(write(tmp_path, table(time, 1e3 * x, 200 * x)))
-    # A 10 mm step on 100 N/m, with the force's sign turned: -1 N at the deepest sample.
-    with pytest.raises(InvalidDataError, match=r"line 102: force -1 N is negative .* negate"):
+    # 5 mm deep (half the ramp) on 100 N/m, the force's sign turned: -0.5 N at the deepest.
+    with pytest.raises(InvalidDataError, match=r"line 102: force -0.5 N is negative .* negate"):
         read_relaxation_csv(write(tmp_path, table(time, x, -100 * x), "negated.csv"))
