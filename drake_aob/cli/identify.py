@@ -3,10 +3,11 @@
 Reads CSV files as instruments write them: columns t, x, f in s, m, N, or unit-suffixed
 (t_ms, x_mm, f_mN, ...), or a units row under the header, or any header with --columns and
 --units; comma, semicolon or tab separators (decimal commas with the latter two). --resample
-puts a glitched clock on a uniform grid; --decimate auto thins a long record where that loses
-nothing. Prints a table like the paper's Table 2: each model's parameters and the mean absolute
-error of its simulated force (mean +- std over files when several are given), on the whole
-record, the transient and the hold. --cross-validate adds the leave-one-out error of Fig. 4.
+puts a glitched clock on a uniform grid; a record of more than 20000 samples is thinned where
+that loses nothing (--decimate auto, the default; it says so). Prints a table like the paper's
+Table 2: each model's parameters and the mean absolute error of its simulated force (mean +- std
+over files when several are given), on the whole record, the transient and the hold.
+--cross-validate adds the leave-one-out error of Fig. 4.
 """
 
 from __future__ import annotations
@@ -50,7 +51,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     reading.add_argument(
         "--decimate",
         metavar="auto|N",
-        help="thin a long record for the fit (auto: where the deformation path keeps 0.5 %%)",
+        default="auto",
+        help="thin a record of more than 20000 samples for the fit (auto, the default: by the "
+        "largest factor keeping the deformation path within 0.5 %%; 1: never); it is reported",
     )
     fitting = parser.add_argument_group("fitting")
     fitting.add_argument(
