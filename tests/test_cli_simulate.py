@@ -120,7 +120,8 @@ def test_diagram_prints_dot_and_renders(run_cli, tmp_path):
         assert name in out
     svg = tmp_path / "diagram.svg"
     code, out, _ = run_cli("diagram", "-o", str(svg), "--depth", "2")
-    assert code == 0 and out.startswith("digraph") and "<svg" in svg.read_text()
+    # A command that writes a file says so in one line (no DOT source on stdout).
+    assert code == 0 and out == f"wrote {svg}\n" and "<svg" in svg.read_text()
     code, _, err = run_cli("diagram", "-o", str(svg))
     assert code == 2 and "--overwrite" in err
     code, _, err = run_cli("diagram", "-o", str(tmp_path / "diagram.txt"))

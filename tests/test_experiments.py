@@ -188,3 +188,26 @@ def test_example_scenarios_load_onto_their_preset_and_build(path):
     scenario = load_scenario(path, preset(command.group(1)))
     assert dump_scenario(scenario) != dump_scenario(preset(command.group(1)))  # it overrides
     build_closed_loop(scenario)  # and what it overrides builds (a bad field raises)
+
+
+def test_every_logged_row_is_one_consistent_sample():
+    # The AOB replayed on the logged measured force gives the logged control at the same times:
+    # u_k sits beside the y_k it was computed from (a logger publishes before the update).
+    from drake_aob.design.active_observer import AobController
+
+    scenario = preset("static")
+    scenario.duration = 0.5
+    scenario.estimator.enabled = False
+    scenario.controller.reference_time_constant = 0.0  # r_k = 2 N exactly
+    run = simulate(scenario)
+    force_times, measured = run.signal("measured_force")
+    control_times, control = run.signal("control")
+    controller = AobController(run.loop.design)
+    replayed = np.array([controller.step(y, 2.0) for y in measured])
+    at = np.searchsorted(force_times, control_times)
+    np.testing.assert_allclose(force_times[at], control_times, atol=1e-9)
+    np.testing.assert_allclose(control, replayed[at], rtol=1e-9, atol=1e-12)
+    # Logged every 10 ms from the first publish after t = 0, dated back one period; the initial
+    # state (before any update) is not a sample.
+    np.testing.assert_allclose(np.diff(control_times), 0.01, atol=1e-12)
+    assert control_times[0] == pytest.approx(0.009)

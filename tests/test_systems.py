@@ -280,3 +280,18 @@ def test_a_nan_reading_stops_the_stiffness_estimator():
     estimator.GetInputPort("tool_tip_state").FixValue(context, np.zeros(6))
     with pytest.raises(InvalidSignalError, match="measured_force=inf"):
         Simulator(estimator, context).AdvanceTo(0.01)
+
+
+def test_systems_offer_only_the_scalar_types_their_arithmetic_supports(arm):
+    # Expression is not offered: ToSymbolic() would be accepted, then fail on evaluation.
+    systems = [
+        TissueContactForce(arm, KelvinBoltzmann(34.3, 200.0, 0.024)),
+        DisturbanceSource(Breathing(), 0.04),
+        ForceSensor(),
+        OperationalSpaceController(arm, 10.0, np.zeros(3)),
+        AobForceController(DESIGN),
+        StiffnessEstimatorSystem(StiffnessEstimator(alpha=34.3, gamma=0.024), 150.0, 1e4, 0.0),
+    ]
+    for system in systems:
+        assert system.ToSymbolicMaybe() is None, type(system).__name__
+        assert system.ToAutoDiffXdMaybe() is not None, type(system).__name__

@@ -75,7 +75,6 @@ def run(arguments: argparse.Namespace) -> int:
             output.write_text(dot)
             print(f"wrote {output}")
         return 0
-    print(dot)
     command = dot_command()
     if command is None:
         raise InvalidParameterError(

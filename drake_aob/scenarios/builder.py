@@ -85,23 +85,30 @@ AOB_KINDS = ("aob", "aob_periodic", "aob_elastic")
 #: estimation, or (simulation only) the synthetic heart's true instantaneous rate.
 RATE_MODES = ("known", "estimated", "true")
 
-#: Logged signals, by name: (system key, output port name, control periods between samples).
-#: The forces, which the metrics use, are logged every period; the rest, for plots, every 10.
+#: Logged signals, by name: (system key, output port name, control periods between samples,
+#: held). The forces, which the metrics use, are logged every period; the rest, for plots, every
+#: 10. A logger publishes at ``t_k`` before the discrete updates at ``t_k``: a signal that an
+#: update computes (``held``: the control, the torque, the estimates) is then still the value of
+#: sample ``k - 1``, and :func:`drake_aob.scenarios.experiment.simulate` dates it back one period,
+#: so that every row of the logs is one consistent sample: ``y_k`` beside the ``u_k`` computed
+#: from it. Feed-through and continuous signals (the forces, the motion, the tool) are ``t_k``'s.
 LOGGED_SIGNALS = {
-    "contact_force": ("tissue", "contact_force", 1),
-    "measured_force": ("sensor", "measured_force", 1),
-    "deformation": ("tissue", "deformation", 10),
-    "surface_state": ("disturbance", "surface_state", 10),
-    "tool_tip_state": ("tissue", "tool_tip_state", 10),
-    "joint_torque": ("osc", "joint_torque", 10),
-    "control": ("controller", "control", 10),
-    "active_state": ("aob", "active_state", 10),
-    "state_estimate": ("aob", "state_estimate", 10),
-    "stiffness_estimate": ("estimator", "stiffness_estimate", 10),
-    "stiffness_variance": ("estimator", "stiffness_variance", 10),
-    "feedforward": ("feedforward", "feedforward", 10),
-    "surface_estimate": ("feedforward", "surface_estimate", 10),
+    "contact_force": ("tissue", "contact_force", 1, False),
+    "measured_force": ("sensor", "measured_force", 1, False),
+    "deformation": ("tissue", "deformation", 10, False),
+    "surface_state": ("disturbance", "surface_state", 10, False),
+    "tool_tip_state": ("tissue", "tool_tip_state", 10, False),
+    "joint_torque": ("osc", "joint_torque", 10, True),
+    "control": ("controller", "control", 10, True),
+    "active_state": ("aob", "active_state", 10, True),
+    "state_estimate": ("aob", "state_estimate", 10, True),
+    "stiffness_estimate": ("estimator", "stiffness_estimate", 10, True),
+    "stiffness_variance": ("estimator", "stiffness_variance", 10, True),
+    "feedforward": ("feedforward", "feedforward", 10, True),
+    "surface_estimate": ("feedforward", "surface_estimate", 10, True),
 }
+#: The rates the periodic AOB reads are logged as it reads them: at ``t_k``, before any update.
+RATE_SIGNALS = ("respiration_rate", "heart_rate")
 
 
 def simulated_tissue(scenario: Scenario) -> TissueModel:
@@ -544,12 +551,12 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
         connect(hold.get_output_port(), osc.GetInputPort("force_command"))
 
     loggers = {}
-    for name, (key, port, periods) in LOGGED_SIGNALS.items():
+    for name, (key, port, periods, _) in LOGGED_SIGNALS.items():
         if key in systems:
             logger = LogVectorOutput(systems[key].GetOutputPort(port), builder, periods * T)
             logger.set_name(f"log_{name}")
             loggers[name] = logger
-    for name in ("respiration_rate", "heart_rate"):
+    for name in RATE_SIGNALS:
         if f"{name}_port" in systems:
             loggers[name] = LogVectorOutput(systems.pop(f"{name}_port"), builder, 10 * T)
             loggers[name].set_name(f"log_{name}")

@@ -35,7 +35,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from drake_aob.errors import DrakeAobError
 from drake_aob.numerics import single_threaded_blas
-from drake_aob.scenarios.builder import ClosedLoop, build_closed_loop
+from drake_aob.scenarios.builder import LOGGED_SIGNALS, ClosedLoop, build_closed_loop
 from drake_aob.scenarios.scenario import Scenario
 
 
@@ -94,15 +94,19 @@ def simulate(scenario: Scenario, *, meshcat: Any = None) -> SimulationRun:
         if collecting:
             gc.enable()
     signals = {}
+    period = scenario.sample_period
     for name, logger in loop.loggers.items():
         log = logger.FindLog(context)
-        data = log.data()
+        times, data = log.sample_times().copy(), log.data().copy()
+        if name in LOGGED_SIGNALS and LOGGED_SIGNALS[name][3]:
+            # Computed by the update at t_k, published at t_{k+1}: date it t_k (builder).
+            times = times - period
+            keep = times > -0.5 * period
+            times, data = times[keep], data[:, keep]
         if not np.all(np.isfinite(data)):
             first = int(np.flatnonzero(~np.all(np.isfinite(data), axis=0))[0])
-            raise SimulationError(
-                f"signal {name} became non-finite at t = {log.sample_times()[first]:.4f} s"
-            )
-        signals[name] = (log.sample_times().copy(), data.copy())
+            raise SimulationError(f"signal {name} became non-finite at t = {times[first]:.4f} s")
+        signals[name] = (times, data)
     return SimulationRun(scenario, signals, wall_time, loop)
 
 

@@ -8,6 +8,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
@@ -87,7 +88,8 @@ class RetunePolicy:
         require_non_negative("retune boost_duration", self.boost_duration, "s")
 
 
-@TemplateSystem.define("AobForceController_")
+# float and AutoDiffXd only: the arithmetic is not symbolic (Expression is not offered).
+@TemplateSystem.define("AobForceController_", T_list=[float, AutoDiffXd])
 def AobForceController_(T):
     class Impl(LeafSystem_[T]):
         """Active Observer force controller (paper Section 4), a 1 ms discrete system.

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from drake_aob.motion import SurfaceMotion
 
 
-@TemplateSystem.define("DisturbanceSource_")
+# float and AutoDiffXd only: the arithmetic is not symbolic (Expression is not offered).
+@TemplateSystem.define("DisturbanceSource_", T_list=[float, AutoDiffXd])
 def DisturbanceSource_(T):
     class Impl(LeafSystem_[T]):
         """Height of the tissue's rest surface: nominal height plus a physiological motion.

@@ -6,6 +6,7 @@ import functools
 import math
 
 import numpy as np
+from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
@@ -26,7 +27,8 @@ def sensor_noise(seed: int, sample: int) -> float:
     return float(_noise_block(seed, block)[index])
 
 
-@TemplateSystem.define("ForceSensor_")
+# float and AutoDiffXd only: the arithmetic is not symbolic (Expression is not offered).
+@TemplateSystem.define("ForceSensor_", T_list=[float, AutoDiffXd])
 def ForceSensor_(T):
     class Impl(LeafSystem_[T]):
         """Measured force: the contact force plus bias plus white noise held per sample.

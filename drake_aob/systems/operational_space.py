@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from pydrake.autodiffutils import AutoDiffXd
 from pydrake.math import inv
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
@@ -38,7 +39,8 @@ def _inverse(matrix):
     return np.array(cofactors).reshape(3, 3) / determinant
 
 
-@TemplateSystem.define("OperationalSpaceController_")
+# float and AutoDiffXd only: the arithmetic is not symbolic (Expression is not offered).
+@TemplateSystem.define("OperationalSpaceController_", T_list=[float, AutoDiffXd])
 def OperationalSpaceController_(T):
     class Impl(LeafSystem_[T]):
         """Computed-torque law of the paper's Eqs. 1-9 for the tool tip Eo.

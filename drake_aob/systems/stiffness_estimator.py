@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
@@ -11,7 +12,8 @@ from drake_aob.design.stiffness_estimation import StiffnessEstimator
 from drake_aob.errors import require_finite_signals
 
 
-@TemplateSystem.define("StiffnessEstimatorSystem_")
+# float and AutoDiffXd only: the arithmetic is not symbolic (Expression is not offered).
+@TemplateSystem.define("StiffnessEstimatorSystem_", T_list=[float, AutoDiffXd])
 def StiffnessEstimatorSystem_(T):
     class Impl(LeafSystem_[T]):
         """Kalman estimate of the KB stiffness beta from force and deformation (Section 5.1).

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+from pydrake.autodiffutils import AutoDiffXd
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
@@ -18,7 +19,8 @@ from drake_aob.tissue.models import Fractional, TissueModel
 StiffnessMap = Callable[[float, float], float]
 
 
-@TemplateSystem.define("TissueContactForce_")
+# float and AutoDiffXd only: the arithmetic is not symbolic (Expression is not offered).
+@TemplateSystem.define("TissueContactForce_", T_list=[float, AutoDiffXd])
 def TissueContactForce_(T):
     class Impl(LeafSystem_[T]):
         """Contact force of a viscoelastic tissue on the tool tip, unilateral, applied as J^T f.
