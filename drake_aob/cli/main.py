@@ -28,6 +28,16 @@ COMMANDS = {
 }
 
 
+def package_version() -> str:
+    """The installed distribution's version (``pyproject.toml``)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("drake-aob")
+    except PackageNotFoundError:
+        return "unknown (not installed)"
+
+
 class OneLineArgumentParser(argparse.ArgumentParser):
     """ArgumentParser whose usage errors are one line on stderr with exit code 2."""
 
@@ -40,6 +50,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="drake-aob",
         description="Viscoelastic Active Observer force control for robot-soft-tissue contact.",
     )
+    parser.add_argument("--version", action="version", version=f"drake-aob {package_version()}")
     commands = parser.add_subparsers(
         dest="command", required=True, metavar="COMMAND", parser_class=OneLineArgumentParser
     )

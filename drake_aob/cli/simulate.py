@@ -152,7 +152,7 @@ def scenario_from_arguments(arguments: argparse.Namespace):
 
     from drake_aob.errors import InvalidParameterError
     from drake_aob.scenarios.controllers import apply_controller
-    from drake_aob.scenarios.scenario import load_scenario, preset
+    from drake_aob.scenarios.scenario import load_scenario, preset, validate_scenario
 
     scenario = preset(arguments.experiment)
     if option("scenario") is not None:
@@ -239,7 +239,7 @@ def scenario_from_arguments(arguments: argparse.Namespace):
         scenario.estimator.enabled = option("estimate_beta")
     if scenario.controller.kind == "off":
         scenario.estimator.enabled = False
-    return scenario
+    return validate_scenario(scenario, str(option("scenario") or "scenario"))
 
 
 def format_metrics(metrics: dict[str, Any]) -> str:
@@ -258,10 +258,12 @@ def format_metrics(metrics: dict[str, Any]) -> str:
 
 def run(arguments: argparse.Namespace) -> int:
     from drake_aob.cli.common import print_json
-    from drake_aob.scenarios.experiment import run_experiment
 
     plot_path = writable_path(arguments.plot, arguments.overwrite) if arguments.plot else None
     scenario = scenario_from_arguments(arguments)
+    # Only now the simulation machinery (seconds to import): bad input has been refused.
+    from drake_aob.scenarios.experiment import run_experiment
+
     meshcat = None
     if arguments.meshcat:
         from pydrake.geometry import StartMeshcat

@@ -54,7 +54,7 @@ from drake_aob.motion import (
     SurfaceMotion,
     read_motion_csv,
 )
-from drake_aob.scenarios.scenario import Scenario
+from drake_aob.scenarios.scenario import Scenario, validate_scenario
 from drake_aob.systems.aob_controller import AobForceController, RedesignPolicy, RetunePolicy
 from drake_aob.systems.arm import ARM_URDF, add_probe_arm, solve_tool_tip_position
 from drake_aob.systems.baseline_controllers import (
@@ -386,6 +386,7 @@ class ClosedLoop:
 
 def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
     """Build the scenario's closed loop (see the module docstring)."""
+    validate_scenario(scenario)
     T = require_positive("sample_period", scenario.sample_period, "s")
     require_positive("duration", scenario.duration, "s")
     config = scenario.controller

@@ -20,9 +20,11 @@ A YAML file overrides any field of a preset (``drake-aob simulate breathing --sc
 """
 
 import copy
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import yaml  # pydrake's YAML reader is PyYAML underneath: its syntax errors are yaml.YAMLError
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.systems.analysis import SimulatorConfig
 
@@ -328,6 +330,45 @@ def preset(name: str) -> Scenario:
     raise InvalidParameterError("scenario", name, f"one of {', '.join(PRESETS)}")
 
 
+def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
+    """Check the scenario as a whole before anything is built (each error names its field).
+
+    What needs the models (a tissue's parameters, a design's feasibility) is checked where they
+    are built; this catches, in no time, what would otherwise fail after a long simulation.
+    """
+
+    def refuse(field: str, value: object, allowed: str) -> None:
+        where = "" if source == "scenario" else f" (in {source})"
+        raise InvalidParameterError(field, value, allowed + where)
+
+    def positive(field: str, value: float, unit: str) -> None:
+        if not (isinstance(value, int | float) and math.isfinite(value) and value > 0.0):
+            refuse(field, value, f"> 0 {unit}")
+
+    positive("duration", scenario.duration, "s")
+    positive("sample_period", scenario.sample_period, "s")
+    if not 0.0 <= scenario.metrics_start < scenario.duration:
+        refuse(
+            "metrics_start",
+            scenario.metrics_start,
+            f">= 0 s and < the duration, {scenario.duration:g} s",
+        )
+    if scenario.sample_period > 0.01:
+        refuse("sample_period", scenario.sample_period, "<= 0.01 s")
+    positive("controller.desired_force", scenario.controller.desired_force, "N")
+    if not (math.isfinite(scenario.sensor.noise_std) and scenario.sensor.noise_std >= 0.0):
+        refuse("sensor.noise_std", scenario.sensor.noise_std, ">= 0 N")
+    kinds = ("static", "breathing", "heart", "realistic_heart", "recorded")
+    if scenario.motion.kind not in kinds:
+        refuse("motion.kind", scenario.motion.kind, f"one of {kinds}")
+    if scenario.motion.kind == "recorded":
+        if not scenario.motion.file:
+            refuse("motion.file", "", "a CSV file path")
+        if not Path(scenario.motion.file).exists():
+            refuse("motion.file", scenario.motion.file, "an existing CSV file")
+    return scenario
+
+
 def load_scenario(path: str | Path, defaults: Scenario | None = None) -> Scenario:
     """Read a YAML scenario; fields it leaves out come from ``defaults`` (a preset).
 
@@ -345,6 +386,12 @@ def load_scenario(path: str | Path, defaults: Scenario | None = None) -> Scenari
             defaults=copy.deepcopy(defaults or Scenario()),
             retain_map_defaults=False,
         )
+    except yaml.YAMLError as error:
+        # Not YAML at all (an unclosed bracket, a tab): say where, in one line.
+        mark = getattr(error, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
+        problem = getattr(error, "problem", None) or str(error).splitlines()[0]
+        raise InvalidDataError(str(path), f"{where}is not valid YAML ({problem})") from None
     except (RuntimeError, TypeError, ValueError) as error:
         message = " ".join(str(error).split())
         raise InvalidDataError(str(path), f"is not a valid scenario: {message}") from None
