@@ -475,8 +475,10 @@ def read_motion_csv(
     )
     require_positive("speed", speed)
     time = table.values["t"]
+    if time.size < 4:
+        raise InvalidDataError(table.source, f"has {time.size} samples; at least 4 are needed")
     check_increasing_time(table.source, time, table.lines)
-    if time.size >= 4 and "z" in table.values and np.ptp(table.values["z"]) > MAX_PLAUSIBLE_MOTION:
+    if "z" in table.values and np.ptp(table.values["z"]) > MAX_PLAUSIBLE_MOTION:
         raise InvalidDataError(
             table.source,
             f"column 'z' spans {np.ptp(table.values['z']):g} m, not plausible for tissue surface "

@@ -216,3 +216,26 @@ def test_realistic_motion_with_its_ecg(run_cli):
     )
     metrics = json.loads(out)
     assert code == 0 and metrics["compensation_ratio"] > 0.75
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        ("motion: {kind: [1,2\n", "line 2, column 1: is not valid YAML"),
+        ("metrics_start: 30\n", "metrics_start=30.0 is not allowed"),
+        ("duration: -1\n", "duration=-1.0 is not allowed"),
+        ("motion: {kind: walking}\n", "motion.kind='walking'"),
+        ("controller: {desired_force: 0}\n", "controller.desired_force=0.0"),
+        ("no_such_field: 1\n", "is not a valid scenario"),
+    ],
+)
+def test_a_bad_scenario_file_is_one_line_before_anything_runs(run_cli, tmp_path, content, message):
+    path = tmp_path / "bad.yaml"
+    path.write_text(content)
+    code, out, err = run_cli("simulate", "breathing", "--scenario", str(path))
+    assert code == 2 and out == "" and err.count("\n") == 1 and message in err
+
+
+def test_version(run_cli):
+    code, out, _ = run_cli("--version")
+    assert code == 0 and out.startswith("drake-aob 0.")

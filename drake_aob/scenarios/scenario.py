@@ -392,9 +392,11 @@ def load_scenario(path: str | Path, defaults: Scenario | None = None) -> Scenari
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
         problem = getattr(error, "problem", None) or str(error).splitlines()[0]
         raise InvalidDataError(str(path), f"{where}is not valid YAML ({problem})") from None
-    except (RuntimeError, TypeError, ValueError) as error:
-        message = " ".join(str(error).split())
-        raise InvalidDataError(str(path), f"is not a valid scenario: {message}") from None
+    except (AssertionError, AttributeError, KeyError, RuntimeError, TypeError, ValueError) as error:
+        # pydrake's typed loader reports a wrong shape (a null or a list where a section
+        # belongs) as an AssertionError carrying the offending value.
+        message = " ".join(str(error).split()) or type(error).__name__
+        raise InvalidDataError(str(path), f"is not a valid scenario: {message[:200]}") from None
 
 
 def dump_scenario(scenario: Scenario) -> str:
