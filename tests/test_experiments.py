@@ -196,7 +196,7 @@ def test_every_logged_row_is_one_consistent_sample():
     from drake_aob.design.active_observer import AobController
 
     scenario = preset("static")
-    scenario.duration = 0.5
+    scenario.duration, scenario.metrics_start = 0.5, 0.0
     scenario.estimator.enabled = False
     scenario.controller.reference_time_constant = 0.0  # r_k = 2 N exactly
     run = simulate(scenario)
