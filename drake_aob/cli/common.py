@@ -64,7 +64,7 @@ def print_json(document: Any) -> None:
     sys.stdout.write("\n")
 
 
-def progress_bar(total: int, description: str, *, quiet: bool = False):
+def progress_bar(total: float, description: str, *, quiet: bool = False, unit: str = "run"):
     """A progress bar on stderr when it is a terminal (and not ``quiet``, e.g. with --json);
     otherwise one that prints nothing. Call ``update()`` per item, ``close()`` at the end."""
     from tqdm import tqdm
@@ -72,7 +72,7 @@ def progress_bar(total: int, description: str, *, quiet: bool = False):
     return tqdm(
         total=total,
         desc=description,
-        unit="run",
+        unit=unit,
         file=sys.stderr,
         disable=quiet or not sys.stderr.isatty(),
         leave=False,

@@ -11,7 +11,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from drake_aob.cli.common import add_output_arguments, finite_float, writable_path
+from drake_aob.cli.common import add_output_arguments, finite_float, progress_bar, writable_path
 
 #: The named controllers (drake_aob.scenarios.controllers), spelled here so that parsing the
 #: command line does not import pydrake.
@@ -270,7 +270,15 @@ def run(arguments: argparse.Namespace) -> int:
 
         meshcat = StartMeshcat()
         print(f"Meshcat: {meshcat.web_url()}")
-    result = run_experiment(scenario, meshcat=meshcat)
+    bar = progress_bar(0, "simulated", quiet=arguments.json, unit="s")
+    bar.total = scenario.duration
+
+    def advance(time: float) -> None:
+        bar.update(time - bar.n)
+
+    # The reference runs (uncontrolled, paper's AOB) in parallel processes beside this one.
+    result = run_experiment(scenario, meshcat=meshcat, parallel=meshcat is None, progress=advance)
+    bar.close()
     if arguments.json:
         print_json(result.metrics)
     else:

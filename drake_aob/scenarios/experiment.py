@@ -26,17 +26,21 @@ from __future__ import annotations
 import copy
 import gc
 import math
+import multiprocessing
 import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.framework import EventStatus
 
 from drake_aob.errors import DrakeAobError
 from drake_aob.numerics import single_threaded_blas
 from drake_aob.scenarios.builder import LOGGED_SIGNALS, ClosedLoop, build_closed_loop
-from drake_aob.scenarios.scenario import Scenario
+from drake_aob.scenarios.scenario import Scenario, dump_scenario, scenario_from_text
 
 
 class SimulationError(DrakeAobError):
@@ -51,13 +55,13 @@ class SimulationRun:
         scenario: the scenario simulated.
         signals: name -> (sample times, data of shape (size, samples)).
         wall_time: seconds spent in ``AdvanceTo``.
-        loop: the closed loop that ran.
+        loop: the closed loop that ran (None for a run simulated in another process).
     """
 
     scenario: Scenario
     signals: dict[str, tuple[np.ndarray, np.ndarray]]
     wall_time: float
-    loop: ClosedLoop = field(repr=False)
+    loop: ClosedLoop | None = field(default=None, repr=False)
 
     @property
     def realtime_factor(self) -> float:
@@ -70,14 +74,33 @@ class SimulationRun:
         return times, data[row]
 
 
-def simulate(scenario: Scenario, *, meshcat: Any = None) -> SimulationRun:
-    """Build and run ``scenario``; raise :class:`SimulationError` on non-finite results."""
+def simulate(
+    scenario: Scenario,
+    *,
+    meshcat: Any = None,
+    progress: Callable[[float], None] | None = None,
+) -> SimulationRun:
+    """Build and run ``scenario``; raise :class:`SimulationError` on non-finite results.
+
+    ``progress`` is called with the simulated time, about every 0.5 s of it.
+    """
     loop = build_closed_loop(scenario, meshcat=meshcat)
     context = loop.create_context()
     simulator = Simulator(loop.diagram, context)
     ApplySimulatorConfig(scenario.simulator, simulator)
     if meshcat is not None:
         simulator.set_target_realtime_rate(1.0)
+    if progress is not None:
+        reported = [0.0]
+
+        def monitor(root_context):
+            time = root_context.get_time()
+            if time - reported[0] >= 0.5:
+                reported[0] = time
+                progress(time)
+            return EventStatus.Succeeded()
+
+        simulator.set_monitor(monitor)
     simulator.Initialize()
     # The callbacks allocate many small short-lived arrays and hold no reference cycles: the
     # cyclic collector only costs time (about 5 % of a run) while the simulator runs.
@@ -253,20 +276,53 @@ def paper_aob(scenario: Scenario) -> Scenario:
     return baseline
 
 
-def run_experiment(scenario: Scenario, *, meshcat: Any = None) -> ExperimentResult:
+def simulate_text(text: str) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], float]:
+    """The logs and wall time of the scenario of a YAML text (for worker processes)."""
+    run = simulate(scenario_from_text(text))
+    return run.signals, run.wall_time
+
+
+def run_experiment(
+    scenario: Scenario,
+    *,
+    meshcat: Any = None,
+    parallel: bool = False,
+    progress: Callable[[float], None] | None = None,
+) -> ExperimentResult:
     """Simulate ``scenario`` and, for moving tissue, its uncontrolled reference; measure both.
 
-    With the periodic AOB the same scenario is also run with the paper's AOB, and its
-    compensation ratio is reported beside (``compensation_ratio_paper_aob``).
+    With the periodic AOB or the feed-forward the same scenario is also run with the paper's
+    AOB, and its compensation ratio is reported beside (``compensation_ratio_paper_aob``). With
+    ``parallel`` those reference runs go to worker processes while the scenario runs here
+    (each builds its own Diagram from the scenario's YAML text). ``progress`` follows the
+    scenario's own run (simulated seconds).
     """
-    run = simulate(scenario, meshcat=meshcat)
+    references: dict[str, Scenario] = {}
+    if scenario.motion.kind != "static" and scenario.controller.kind != "off":
+        references["uncontrolled"] = uncontrolled(scenario)
+    if scenario.controller.kind == "aob_periodic" or scenario.controller.feedforward.enabled:
+        references["paper_aob"] = paper_aob(scenario)
+    done: dict[str, SimulationRun] = {}
+    if parallel and references:
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(len(references), mp_context=context) as pool:
+            futures = {
+                name: pool.submit(simulate_text, dump_scenario(reference))
+                for name, reference in references.items()
+            }
+            run = simulate(scenario, meshcat=meshcat, progress=progress)
+            for name, future in futures.items():
+                signals, wall_time = future.result()
+                done[name] = SimulationRun(references[name], signals, wall_time)
+    else:
+        run = simulate(scenario, meshcat=meshcat, progress=progress)
+        done = {name: simulate(reference) for name, reference in references.items()}
     reference = None
     if scenario.motion.kind != "static":
-        reference = run if scenario.controller.kind == "off" else simulate(uncontrolled(scenario))
+        reference = run if scenario.controller.kind == "off" else done["uncontrolled"]
     metrics = compute_metrics(run, reference)
-    baseline = None
-    if scenario.controller.kind == "aob_periodic" or scenario.controller.feedforward.enabled:
-        baseline = simulate(paper_aob(scenario))
+    baseline = done.get("paper_aob")
+    if baseline is not None:
         baseline_metrics = compute_metrics(baseline, reference)
         metrics["compensation_ratio_paper_aob"] = baseline_metrics["compensation_ratio"]
         metrics["force_error_p2p_N_paper_aob"] = baseline_metrics["force_error_p2p_N"]
