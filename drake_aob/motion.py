@@ -710,3 +710,47 @@ class RealisticHeartMotion(SurfaceMotion):
             initial_heart_rate=1.0 / (self._beats[1] - self._beats[0]),
             initial_respiration_rate=self.respiration_rate,
         )
+
+
+@dataclass(frozen=True)
+class SurfaceJump(SurfaceMotion):
+    """``motion`` with the surface moved ``depth`` m away from the tool (down) between ``start``
+    and ``start + duration``: a contact loss. The move takes ``ramp`` seconds each way, a C2
+    smootherstep (the surface cannot teleport), and the motion's rhythm is the motion's.
+
+    Parameters
+    ----------
+    motion : SurfaceMotion
+    start, duration, depth, ramp : float
+        s, s, m, s.
+    """
+
+    motion: SurfaceMotion
+    start: float
+    duration: float
+    depth: float
+    ramp: float = 0.005
+
+    def _offset(self, time: float) -> tuple[float, float]:
+        def edge(elapsed: float) -> tuple[float, float]:
+            fraction = min(max(elapsed / self.ramp, 0.0), 1.0)
+            value = float(_smootherstep(np.array(fraction)))
+            slope = 30.0 * fraction**2 * (1.0 - fraction) ** 2 / self.ramp
+            return value, slope
+
+        up, up_rate = edge(time - self.start)
+        down, down_rate = edge(time - self.start - self.duration)
+        return -self.depth * (up - down), -self.depth * (up_rate - down_rate)
+
+    def surface_state(self, time):
+        displacement, rate = self.motion.surface_state(time)
+        offset, offset_rate = self._offset(float(time))
+        return displacement + offset, rate + offset_rate
+
+    def sample(self, time):
+        displacement, rate = self.motion.sample(time)
+        offsets = np.array([self._offset(float(t)) for t in time]).reshape(-1, 2)
+        return displacement + offsets[:, 0], rate + offsets[:, 1]
+
+    def rhythm(self) -> Rhythm | None:
+        return self.motion.rhythm()

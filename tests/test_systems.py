@@ -151,7 +151,7 @@ def test_operational_space_law_ports_state_and_decoupling(arm):
     law = OperationalSpaceController(arm, 10.0, [0.30, 0.0, 0.05], update_period=1e-3)
     assert port_sizes(law) == (
         {"arm_state": 6, "force_command": 1, "measured_force": 1},
-        {"joint_torque": 3},
+        {"joint_torque": 3, "applied_command": 1},
     )
     assert law.num_discrete_state_groups() == 1 and law.num_continuous_states() == 0
     assert law.ToAutoDiffXd().num_discrete_state_groups() == 1
@@ -168,6 +168,23 @@ def test_operational_space_law_ports_state_and_decoupling(arm):
     _, v_tip, J = law._kinematics.tool_tip(state)
     a_tip = J @ accelerations + law._kinematics.bias_acceleration()
     assert a_tip[2] == pytest.approx(-u - 10.0 * v_tip[2], abs=1e-9)
+
+
+def test_the_law_clamps_the_command_to_the_effort_limits_and_says_what_it_applied(arm):
+    law = OperationalSpaceController(arm, 10.0, [0.30, 0.0, 0.05], command_limit=5.0)
+    context = law.CreateDefaultContext()
+    state = arm_state()
+    context.SetDiscreteState(law.initial_state(state, 1.0))
+    tau_0, b = law.affine_law(state, 1.0)
+    low, high = law.command_bounds(tau_0, b)
+    assert -5.0 <= low < 0.0 < high <= 5.0
+    for command in (-1e3, 0.3, 1e3):
+        law.GetInputPort("force_command").FixValue(context, [command])
+        applied = law.GetOutputPort("applied_command").Eval(context)[0]
+        torque = law.GetOutputPort("joint_torque").Eval(context)
+        assert applied == pytest.approx(min(max(command, low), high))
+        assert np.all(np.abs(torque) <= 30.0 + 1e-9)
+        np.testing.assert_allclose(torque, tau_0 + b * applied)
 
 
 def test_continuous_law_is_the_held_law_evaluated_now(arm):

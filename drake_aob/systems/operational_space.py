@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.math import inv
@@ -64,11 +66,16 @@ def OperationalSpaceController_(T):
         AOB's ``u_k`` from the same tick); with ``update_period=None`` the law is instead
         evaluated continuously (for Drake's linearisation, which needs a continuous plant).
 
+        The URDF's joint effort limits are respected: the held law also keeps the interval of
+        commands ``u`` whose torques are all within them (and within ``command_limit``), the
+        command is clamped to it, and the command actually applied is an output, so that the
+        controller can predict with it instead of winding up (anti-windup).
+
         Input ports:   arm_state [q; v] (rad, rad/s), force_command u (m/s^2, penetration axis),
                        measured_force f (N)
-        Output ports:  joint_torque tau (N m)
-        State:         one discrete group [tau_0 (N m); b (N m s^2/m)], updated every
-                       ``update_period`` (none when continuous)
+        Output ports:  joint_torque tau (N m), applied_command u (m/s^2, after the clamp)
+        State:         one discrete group [tau_0 (N m); b (N m s^2/m); u_min; u_max (m/s^2)],
+                       updated every ``update_period`` (none when continuous)
 
         Args:
             plant: the finalized arm plant (float).
@@ -77,7 +84,8 @@ def OperationalSpaceController_(T):
             position_gain: kp of the PD axes, 1/s^2.
             damping_gain: kd of the PD axes, 1/s.
             axis_mode: "force" or "position" for the z axis.
-            update_period: s, or None for a continuous law.
+            update_period: s, or None for a continuous law (no clamp: linearisable).
+            command_limit: |u| limit of the axis, m/s^2 (inf: the torque limits only).
         """
 
         def _construct(
@@ -89,6 +97,7 @@ def OperationalSpaceController_(T):
             damping_gain=40.0,
             axis_mode="force",
             update_period=1e-3,
+            command_limit=math.inf,
             converter=None,
         ):
             LeafSystem_[T].__init__(self, converter=converter)
@@ -103,6 +112,8 @@ def OperationalSpaceController_(T):
             self.damping_gain = damping_gain
             self.axis_mode = axis_mode
             self.update_period = update_period
+            self.command_limit = command_limit
+            self._effort_limits = np.asarray(plant.GetEffortUpperLimits(), dtype=float)
             nv = plant.num_velocities()
             self._arm_state = self.DeclareVectorInputPort("arm_state", plant.num_multibody_states())
             self._force_command = self.DeclareVectorInputPort("force_command", 1)
@@ -111,13 +122,16 @@ def OperationalSpaceController_(T):
             if update_period is None:
                 depends = command | {self._arm_state.ticket(), self._measured_force.ticket()}
             else:
-                self.DeclareDiscreteState(2 * nv)
+                self.DeclareDiscreteState(2 * nv + 2)
                 self.DeclarePeriodicDiscreteUpdateEvent(update_period, 0.0, self._update_torque)
                 # The held law depends on the state it sampled and the command, not on the arm
                 # state now: integrator stages between samples do not re-evaluate it.
                 depends = command | {self.xd_ticket()}
             self.DeclareVectorOutputPort(
                 "joint_torque", nv, self._calc_joint_torque, prerequisites_of_calc=depends
+            )
+            self.DeclareVectorOutputPort(
+                "applied_command", 1, self._calc_applied_command, prerequisites_of_calc=depends
             )
 
         def _construct_copy(self, other, converter=None):
@@ -130,6 +144,7 @@ def OperationalSpaceController_(T):
                 other.damping_gain,
                 other.axis_mode,
                 other.update_period,
+                other.command_limit,
                 converter=converter,
             )
 
@@ -155,27 +170,56 @@ def OperationalSpaceController_(T):
             M_Jinv = M @ _inverse(J)
             return M_Jinv @ (a_des - Jdot_v) + bias, M_Jinv @ command_direction
 
+        def command_bounds(self, tau_0, b) -> tuple[float, float]:
+            """The commands whose torques ``tau_0 + b u`` keep every joint's effort limit."""
+            low, high = -self.command_limit, self.command_limit
+            for torque, gain, limit in zip(tau_0, b, self._effort_limits, strict=True):
+                if gain > 0.0:
+                    low, high = (
+                        max(low, (-limit - torque) / gain),
+                        min(high, (limit - torque) / gain),
+                    )
+                elif gain < 0.0:
+                    low, high = (
+                        max(low, (limit - torque) / gain),
+                        min(high, (-limit - torque) / gain),
+                    )
+            if low > high:
+                # The law alone exceeds a limit: the least violating command.
+                low = high = 0.5 * (low + high)
+            return low, high
+
         def _update_torque(self, context, discrete_state):
             tau_0, b = self.affine_law(
                 self._arm_state.Eval(context), self._measured_force.Eval(context)[0]
             )
-            discrete_state.set_value(np.concatenate([tau_0, b]))
+            discrete_state.set_value(np.concatenate([tau_0, b, self.command_bounds(tau_0, b)]))
 
-        def _calc_joint_torque(self, context, output):
+        def _held(self, context):
+            """``(tau_0, b, u)``: the held law and the clamped command (the law continuous:
+            unclamped)."""
             command = self._force_command.Eval(context)[0]
             if self.update_period is None:
                 tau_0, b = self.affine_law(
                     self._arm_state.Eval(context), self._measured_force.Eval(context)[0]
                 )
-            else:
-                held = context.get_discrete_state_vector().CopyToVector()
-                nv = held.size // 2
-                tau_0, b = held[:nv], held[nv:]
+                return tau_0, b, command
+            held = context.get_discrete_state_vector().CopyToVector()
+            nv = (held.size - 2) // 2
+            low, high = held[2 * nv], held[2 * nv + 1]
+            return held[:nv], held[nv : 2 * nv], min(max(command, low), high)
+
+        def _calc_joint_torque(self, context, output):
+            tau_0, b, command = self._held(context)
             output.SetFromVector(tau_0 + b * command)
+
+        def _calc_applied_command(self, context, output):
+            output.SetAtIndex(0, self._held(context)[2])
 
         def initial_state(self, arm_state, measured_force: float = 0.0) -> np.ndarray:
             """The held law for a context that starts at ``arm_state``."""
-            return np.concatenate(self.affine_law(np.asarray(arm_state, float), measured_force))
+            tau_0, b = self.affine_law(np.asarray(arm_state, float), measured_force)
+            return np.concatenate([tau_0, b, self.command_bounds(tau_0, b)])
 
     return Impl
 

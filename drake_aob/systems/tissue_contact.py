@@ -47,6 +47,8 @@ def TissueContactForce_(T):
             model: the simulated tissue model.
             stiffness_map: optional ``scale(x, y)`` of the stiffness at the contact point.
             sample_period: history period of the fractional model, s.
+            stiffness_schedule: optional ``scale(t)`` of the stiffness in time (an injected
+                stiffness jump, :mod:`drake_aob.faults`).
         """
 
         def _construct(
@@ -55,6 +57,7 @@ def TissueContactForce_(T):
             model: TissueModel,
             stiffness_map: StiffnessMap | None = None,
             sample_period: float = 1e-3,
+            stiffness_schedule: Callable[[float], float] | None = None,
             converter=None,
         ):
             LeafSystem_[T].__init__(self, converter=converter)
@@ -62,6 +65,7 @@ def TissueContactForce_(T):
             self._kinematics = ArmKinematics(plant if T is float else plant.ToScalarType[T]())
             self.model = model
             self.stiffness_map = stiffness_map
+            self.stiffness_schedule = stiffness_schedule
             self.sample_period = sample_period
             self._arm_state = self.DeclareVectorInputPort("arm_state", plant.num_multibody_states())
             self._surface_state = self.DeclareVectorInputPort("surface_state", 2)
@@ -82,7 +86,8 @@ def TissueContactForce_(T):
             self._contact = self.DeclareCacheEntry(
                 "tool-tip kinematics and contact law",
                 ValueProducer(allocate=lambda: AbstractValue.Make(()), calc=self._calc_contact),
-                {self._arm_state.ticket(), self._surface_state.ticket(), state_ticket},
+                {self._arm_state.ticket(), self._surface_state.ticket(), state_ticket}
+                | ({self.time_ticket()} if stiffness_schedule is not None else set()),
             )
             depends = {self._contact.ticket()}
             self.DeclareVectorOutputPort(
@@ -108,6 +113,7 @@ def TissueContactForce_(T):
                 other.model,
                 other.stiffness_map,
                 other.sample_period,
+                other.stiffness_schedule,
                 converter=converter,
             )
 
@@ -123,6 +129,8 @@ def TissueContactForce_(T):
             scale = 1.0
             if self.stiffness_map is not None:
                 scale = self.stiffness_map(p_WoEo_W[0], p_WoEo_W[1])
+            if self.stiffness_schedule is not None:
+                scale = scale * self.stiffness_schedule(context.get_time())
             if self._fractional:
                 force = self._fractional_force(context, penetration, scale)
                 derivative, deformation = [], penetration
