@@ -5,14 +5,15 @@ spike:start=8,magnitude=4``), a :class:`FaultSpec` in Python. Every fault has a 
 and a ``duration`` (s); the rest depends on its kind (defaults in :data:`FAULT_KINDS`):
 
 ==================  =========================================================================
-``spike``           the force reading jumps by ``magnitude`` N (default 4 N, 5 ms)
+``spike``           the force reading jumps by ``magnitude`` N (default 4 N, 2 ms)
 ``dropout``         no new sample: the reading holds its last value (default 50 ms)
 ``nan``             the reading is NaN (default 20 ms)
 ``stuck``           the reading is stuck at ``value`` N (default: the last reading; 200 ms)
 ``bias-drift``      the reading drifts by ``rate`` N/s (default 0.5 N/s, 2 s)
 ``noise-burst``     ``std`` N of extra white noise (default 0.3 N, 0.5 s)
 ``stiffness-jump``  the tissue's stiffness times ``factor`` (default 4, 2 s)
-``contact-loss``    the surface jumps ``depth`` m away from the tool (default 10 mm, 0.5 s)
+``contact-loss``    the surface jumps ``depth`` m away from the tool in 5 ms (default 10 mm), and
+                    comes back over 0.2 s after ``duration`` (default 0.5 s)
 ``arrhythmia``      the heart rate times ``factor`` (default 1.3, 3 s; synthetic heart only)
 ==================  =========================================================================
 
@@ -28,7 +29,7 @@ from drake_aob.errors import InvalidParameterError
 
 #: Fault kind -> its parameters with their defaults (start and duration first).
 FAULT_KINDS: dict[str, dict[str, float | None]] = {
-    "spike": {"start": 8.0, "duration": 0.005, "magnitude": 4.0},
+    "spike": {"start": 8.0, "duration": 0.002, "magnitude": 4.0},
     "dropout": {"start": 8.0, "duration": 0.05},
     "nan": {"start": 8.0, "duration": 0.02},
     "stuck": {"start": 8.0, "duration": 0.2, "value": None},

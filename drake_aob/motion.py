@@ -715,8 +715,9 @@ class RealisticHeartMotion(SurfaceMotion):
 @dataclass(frozen=True)
 class SurfaceJump(SurfaceMotion):
     """``motion`` with the surface moved ``depth`` m away from the tool (down) between ``start``
-    and ``start + duration``: a contact loss. The move takes ``ramp`` seconds each way, a C2
-    smootherstep (the surface cannot teleport), and the motion's rhythm is the motion's.
+    and ``start + duration``: a contact loss. It leaves in ``ramp`` seconds and comes back in
+    ``return_ramp`` (C2 smootherstep edges: the surface cannot teleport); the motion's rhythm is
+    the motion's.
 
     Parameters
     ----------
@@ -730,16 +731,17 @@ class SurfaceJump(SurfaceMotion):
     duration: float
     depth: float
     ramp: float = 0.005
+    return_ramp: float = 0.2
 
     def _offset(self, time: float) -> tuple[float, float]:
-        def edge(elapsed: float) -> tuple[float, float]:
-            fraction = min(max(elapsed / self.ramp, 0.0), 1.0)
+        def edge(elapsed: float, ramp: float) -> tuple[float, float]:
+            fraction = min(max(elapsed / ramp, 0.0), 1.0)
             value = float(_smootherstep(np.array(fraction)))
-            slope = 30.0 * fraction**2 * (1.0 - fraction) ** 2 / self.ramp
+            slope = 30.0 * fraction**2 * (1.0 - fraction) ** 2 / ramp
             return value, slope
 
-        up, up_rate = edge(time - self.start)
-        down, down_rate = edge(time - self.start - self.duration)
+        up, up_rate = edge(time - self.start, self.ramp)
+        down, down_rate = edge(time - self.start - self.duration, self.return_ramp)
         return -self.depth * (up - down), -self.depth * (up_rate - down_rate)
 
     def surface_state(self, time):

@@ -205,7 +205,7 @@ def test_aob_controller_ports_state_and_step():
     system = AobForceController(DESIGN)
     assert port_sizes(system) == (
         {"measured_force": 1, "desired_force": 1},
-        {"control": 1, "state_estimate": 3, "active_state": 1},
+        {"control": 1, "state_estimate": 3, "active_state": 1, "force_prediction": 1},
     )
     assert system.num_discrete_state_groups() == 1 and system.num_continuous_states() == 0
     assert system.IsDifferenceEquationSystem()[0]

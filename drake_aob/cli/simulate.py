@@ -41,6 +41,7 @@ PRINTED = [
     ("max_force_N", "maximum force", "{:.4f} N"),
     ("overshoot_pct", "overshoot", "{:.2f} %"),
     ("beta_estimate_final", "final beta estimate", "{:.2f} N/m"),
+    ("safety_limit_violations", "samples above the force limit", "{:d}"),
     ("realtime_factor", "real-time factor", "{:.1f}x"),
 ]
 
@@ -128,6 +129,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=int,
         metavar="N",
         help="aob_periodic: respiration harmonics in the model (default 2)",
+    )
+    parser.add_argument(
+        "--fault",
+        action="append",
+        metavar="NAME[:key=value,...]",
+        help="inject a fault (repeatable): spike, dropout, nan, stuck, bias-drift, noise-burst, "
+        "stiffness-jump, contact-loss, arrhythmia; keys start, duration and the kind's own "
+        "(drake_aob/faults.py lists them with their defaults)",
+    )
+    parser.add_argument(
+        "--supervisor",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="run the safety supervisor between the controller and the arm (force limit 5 N)",
+    )
+    parser.add_argument(
+        "--force-limit", type=finite_float, metavar="N", help="the supervisor's force limit, N"
     )
     parser.add_argument(
         "--estimate-beta",
@@ -235,6 +253,16 @@ def scenario_from_arguments(arguments: argparse.Namespace):
                 f">= 0 s and < the duration, {scenario.duration:g} s",
             )
         scenario.metrics_start = option("metrics_start")
+    if option("fault"):
+        from drake_aob.faults import parse_fault
+
+        for text in option("fault"):
+            parse_fault(text)  # each spec checked now, naming what is wrong
+        scenario.faults = [*scenario.faults, *option("fault")]
+    if option("supervisor") is not None:
+        scenario.safety.enabled = option("supervisor")
+    if option("force_limit") is not None:
+        scenario.safety.force_limit = option("force_limit")
     if option("estimate_beta") is not None:
         scenario.estimator.enabled = option("estimate_beta")
     if scenario.controller.kind == "off":
@@ -253,6 +281,13 @@ def format_metrics(metrics: dict[str, Any]) -> str:
         value = metrics.get(key)
         if value is not None:
             lines.append(f"  {label:<32} {pattern.format(value)}")
+    for fault in metrics.get("faults", []):
+        settings = ", ".join(
+            f"{k} {v:g}" for k, v in fault.items() if k != "kind" and v is not None
+        )
+        lines.append(f"  injected {fault['kind']}: {settings}")
+    for event in metrics.get("faults_detected", []):
+        lines.append(f"  supervisor at {event['time']:.3f} s: {event['mode']} ({event['fault']})")
     return "\n".join(lines)
 
 

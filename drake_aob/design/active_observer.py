@@ -167,6 +167,27 @@ class ActiveObserverDesign:
     def R(self) -> float:
         return self.covariances.R
 
+    def resting_estimate(self, force: float, control: float) -> FloatArray:
+        """The augmented estimate of the plant at rest at ``force`` under the input ``control``.
+
+        The plant states are the equilibrium of Eqs. 12-13 at a constant force (zero net input:
+        ``x = f [1, kv + 1/gamma, kv/gamma]`` for KB, ``f [1, kv]`` for an elastic tissue), the
+        oscillators are zero, and the random walk is ``-control`` (the input-equivalent
+        disturbance that holds the plant at rest under it): the consistent estimate a
+        supervisor hands the controller back with. Its first output is then the law's response
+        to the force error, as from rest at the start of a run: no wound-up state.
+        """
+        plant = self.plant
+        A, _, _ = plant.observable_canonical_form()
+        n = plant.discrete.num_states
+        # The equilibrium of x' = A x at force f: the null space of A with x[0] = f.
+        _, _, vh = np.linalg.svd(A)
+        direction = vh[-1] / vh[-1][0]
+        estimate = np.zeros(self.num_states)
+        estimate[:n] = force * direction
+        estimate[n] = -control
+        return estimate
+
     def step_matrices(self) -> tuple[FloatArray, FloatArray]:
         """``[x_hat_a; u]_k = M [x_hat_a; u]_{k-1} + N [y_k; r_k; x_k]``: the sample as the loop
         analysis of any force controller takes it (the AOB reads no tool position ``x``)."""

@@ -28,6 +28,7 @@ from pydrake.systems.primitives import (
     Adder,
     ConstantVectorSource,
     FirstOrderLowPassFilter,
+    Gain,
     LogVectorOutput,
     VectorLogSink,
 )
@@ -41,8 +42,10 @@ from drake_aob.design.motion_feedforward import (
     design_motion_feedforward,
 )
 from drake_aob.design.plant import ContactPlant
+from drake_aob.design.safety import SafetyLimits
 from drake_aob.design.stiffness_estimation import StiffnessEstimator
 from drake_aob.errors import InvalidParameterError, require_positive
+from drake_aob.faults import SENSOR_FAULTS, FaultSpec, parse_fault
 from drake_aob.motion import (
     RHYTHM_COLUMNS,
     Breathing,
@@ -51,6 +54,7 @@ from drake_aob.motion import (
     RealisticHeartMotion,
     Rhythm,
     StaticSurface,
+    SurfaceJump,
     SurfaceMotion,
     read_motion_csv,
 )
@@ -62,6 +66,7 @@ from drake_aob.systems.baseline_controllers import (
     PiForceController,
 )
 from drake_aob.systems.disturbance import DisturbanceSource
+from drake_aob.systems.faults import FaultySensor
 from drake_aob.systems.force_sensor import ForceSensor
 from drake_aob.systems.motion_feedforward import SurfaceMotionFeedforward
 from drake_aob.systems.operational_space import OperationalSpaceController
@@ -71,6 +76,7 @@ from drake_aob.systems.rates import (
     RecordedRate,
     TrueHeartRate,
 )
+from drake_aob.systems.safety_supervisor import SafetySupervisor
 from drake_aob.systems.stiffness_estimator import StiffnessEstimatorSystem
 from drake_aob.systems.tissue_contact import TissueContactForce
 from drake_aob.tissue.contact import static_deformation
@@ -95,6 +101,9 @@ RATE_MODES = ("known", "estimated", "true")
 LOGGED_SIGNALS = {
     "contact_force": ("tissue", "contact_force", 1, False),
     "measured_force": ("sensor", "measured_force", 1, False),
+    "reading": ("faulty_sensor", "measured_force", 1, False),
+    "supervisor_status": ("supervisor", "status", 1, True),
+    "applied_command": ("osc", "applied_command", 10, True),
     "deformation": ("tissue", "deformation", 10, False),
     "surface_state": ("disturbance", "surface_state", 10, False),
     "tool_tip_state": ("tissue", "tool_tip_state", 10, False),
@@ -124,8 +133,22 @@ def simulated_tissue(scenario: Scenario) -> TissueModel:
         ) from None
 
 
+def scenario_faults(scenario: Scenario) -> list[FaultSpec]:
+    """The scenario's injected faults, parsed."""
+    return [parse_fault(text) for text in scenario.faults]
+
+
 def surface_motion(scenario: Scenario) -> SurfaceMotion:
-    """The surface motion the scenario asks for."""
+    """The surface motion the scenario asks for, with its contact-loss faults."""
+    motion = _base_motion(scenario)
+    for fault in scenario_faults(scenario):
+        if fault.kind == "contact-loss":
+            parameters = fault.parameters
+            motion = SurfaceJump(motion, fault.start, parameters["duration"], parameters["depth"])
+    return motion
+
+
+def _base_motion(scenario: Scenario) -> SurfaceMotion:
     motion = scenario.motion
     if motion.kind == "static":
         return StaticSurface()
@@ -139,6 +162,18 @@ def surface_motion(scenario: Scenario) -> SurfaceMotion:
                     "motion.heart_rate_steps", pair, "[time (s), rate (Hz)] pairs"
                 )
             steps.append(RateStep(float(pair[0]), float(pair[1])))
+        for fault in scenario_faults(scenario):
+            if fault.kind == "arrhythmia":
+                # A sudden change of the rate and, after the fault, the rate before it.
+                before = motion.heart_rate
+                for step in steps:
+                    if step.time <= fault.start:
+                        before = step.rate
+                steps += [
+                    RateStep(fault.start, before * fault.parameters["factor"]),
+                    RateStep(fault.end, before),
+                ]
+        steps.sort(key=lambda step: step.time)
         return HeartMotion(
             respiration_rate=motion.respiration_rate,
             respiration_amplitudes=tuple(motion.respiration_amplitudes),
@@ -422,8 +457,20 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
         def stiffness_map(x, y):  # a function of the contact point; y unused here
             return 1.0 + gradient * (x - x0)
 
+    faults = scenario_faults(scenario)
+    jumps = [fault for fault in faults if fault.kind == "stiffness-jump"]
+    schedule = None
+    if jumps:
+
+        def schedule(time):
+            scale = 1.0
+            for jump in jumps:
+                if jump.active(time):
+                    scale *= jump.parameters["factor"]
+            return scale
+
     systems["tissue"] = tissue = builder.AddNamedSystem(
-        "tissue_contact", TissueContactForce(arm, tissue_model, stiffness_map, T)
+        "tissue_contact", TissueContactForce(arm, tissue_model, stiffness_map, T, schedule)
     )
     systems["disturbance"] = disturbance = builder.AddNamedSystem(
         "disturbance", DisturbanceSource(motion, surface)
@@ -442,6 +489,7 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
             scenario.arm.damping_gain,
             "force" if controlled else "position",
             T,
+            scenario.arm.command_limit or math.inf,
         ),
     )
     connect = builder.Connect
@@ -453,7 +501,34 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
         tissue.GetOutputPort("generalized_contact_force"),
         arm.get_applied_generalized_force_input_port(),
     )
-    connect(sensor.GetOutputPort("measured_force"), osc.GetInputPort("measured_force"))
+    # The reading: the sensor's, with the sensor faults injected.
+    reading = sensor.GetOutputPort("measured_force")
+    sensor_faults = [fault for fault in faults if fault.kind in SENSOR_FAULTS]
+    if sensor_faults:
+        systems["faulty_sensor"] = faulty = builder.AddNamedSystem(
+            "faulty_sensor", FaultySensor(sensor_faults, T, scenario.seed)
+        )
+        connect(reading, faulty.get_input_port())
+        reading = faulty.GetOutputPort("measured_force")
+    # What every consumer of the force reads: the reading, or the supervisor's safe force.
+    force = reading
+    supervisor = None
+    if controlled and scenario.safety.enabled:
+        safety = scenario.safety
+        limits = SafetyLimits(
+            force_limit=safety.force_limit,
+            force_rate_limit=safety.force_rate_limit,
+            innovation_limit=safety.innovation_limit,
+            retract_speed=safety.retract_speed,
+            approach_speed=safety.approach_speed,
+        )
+        systems["supervisor"] = supervisor = builder.AddNamedSystem(
+            "safety_supervisor", SafetySupervisor(limits, config.velocity_gain, T)
+        )
+        connect(reading, supervisor.GetInputPort("measured_force"))
+        connect(tissue.GetOutputPort("tool_tip_state"), supervisor.GetInputPort("tool_tip_state"))
+        force = supervisor.GetOutputPort("safe_force")
+    connect(force, osc.GetInputPort("measured_force"))
     connect(osc.GetOutputPort("joint_torque"), arm.get_actuation_input_port())
 
     if controlled:
@@ -484,10 +559,15 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
             retune = RetunePolicy(config.periodic.retune_period, config.periodic.gain_tolerance)
         if config.kind in AOB_KINDS:
             systems["aob"] = controller = aob = builder.AddNamedSystem(
-                "aob_controller", AobForceController(design, redesign, retune)
+                "aob_controller",
+                AobForceController(
+                    design, redesign, retune, anti_windup=True, supervised=supervisor is not None
+                ),
             )
         elif config.kind == "pi":
-            controller = builder.AddNamedSystem("pi_controller", PiForceController(design))
+            controller = builder.AddNamedSystem(
+                "pi_controller", PiForceController(design, anti_windup=True)
+            )
         else:
             controller = builder.AddNamedSystem(
                 "impedance_controller", ImpedanceForceController(design, p_WoEo_W[2])
@@ -502,10 +582,7 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
             systems["feedforward"] = feedforward = builder.AddNamedSystem(
                 "motion_feedforward", SurfaceMotionFeedforward(feedforward_design(scenario))
             )
-            connect(
-                sensor.GetOutputPort("measured_force"),
-                feedforward.GetInputPort("measured_force"),
-            )
+            connect(force, feedforward.GetInputPort("measured_force"))
             connect(
                 tissue.GetOutputPort("tool_tip_state"),
                 feedforward.GetInputPort("tool_tip_state"),
@@ -514,12 +591,40 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
             connect(applied, total.get_input_port(0))
             connect(feedforward.GetOutputPort("feedforward"), total.get_input_port(1))
             applied = total.get_output_port()
-        systems["applied_control_port"] = applied
+        if supervisor is not None:
+            connect(applied, supervisor.GetInputPort("command"))
+            connect(supervisor.GetOutputPort("applied_command"), osc.GetInputPort("force_command"))
+            if config.kind in AOB_KINDS:
+                connect(
+                    controller.GetOutputPort("force_prediction"),
+                    supervisor.GetInputPort("force_prediction"),
+                )
+                connect(supervisor.GetOutputPort("engaged"), controller.GetInputPort("engaged"))
+            else:
+                unknown = builder.AddNamedSystem("no_prediction", ConstantVectorSource([math.nan]))
+                connect(unknown.get_output_port(), supervisor.GetInputPort("force_prediction"))
+        else:
+            connect(applied, osc.GetInputPort("force_command"))
+        # What the axis applied (after the clamp and any override): the rate estimator's
+        # control, and, less the feed-forward, the controller's own (anti-windup).
+        systems["applied_control_port"] = osc.GetOutputPort("applied_command")
+        if "applied_control" in [
+            controller.get_input_port(i).get_name() for i in range(controller.num_input_ports())
+        ]:
+            own = osc.GetOutputPort("applied_command")
+            if config.feedforward.enabled:
+                less = builder.AddNamedSystem("applied_less_feedforward", Adder(2, 1))
+                negate = builder.AddNamedSystem("negated_feedforward", Gain(-1.0, 1))
+                connect(feedforward.GetOutputPort("feedforward"), negate.get_input_port())
+                connect(own, less.get_input_port(0))
+                connect(negate.get_output_port(), less.get_input_port(1))
+                own = less.get_output_port()
+            connect(own, controller.GetInputPort("applied_control"))
+        systems["force_port"] = force
         if retune is not None:
             _add_rate_sources(builder, scenario, motion, aob, systems)
-        connect(sensor.GetOutputPort("measured_force"), controller.GetInputPort("measured_force"))
+        connect(force, controller.GetInputPort("measured_force"))
         connect(desired.get_output_port(), controller.GetInputPort("desired_force"))
-        connect(applied, osc.GetInputPort("force_command"))
         if scenario.estimator.enabled:
             nominal = design.plant.tissue
             estimator = StiffnessEstimator(
@@ -535,10 +640,7 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
                     estimator, nominal.beta, scenario.estimator.initial_variance, p_WoEo_W[2]
                 ),
             )
-            connect(
-                sensor.GetOutputPort("measured_force"),
-                estimator_system.GetInputPort("measured_force"),
-            )
+            connect(force, estimator_system.GetInputPort("measured_force"))
             connect(
                 tissue.GetOutputPort("tool_tip_state"),
                 estimator_system.GetInputPort("tool_tip_state"),
@@ -562,6 +664,7 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
             loggers[name] = LogVectorOutput(systems.pop(f"{name}_port"), builder, 10 * T)
             loggers[name].set_name(f"log_{name}")
     systems.pop("applied_control_port", None)
+    systems.pop("force_port", None)
     if meshcat is not None:
         _add_visualization(builder, meshcat, disturbance, surface, tip_xy)
     diagram = builder.Build()
@@ -610,10 +713,7 @@ def _add_rate_sources(builder, scenario: Scenario, motion, aob, systems) -> None
                 heart_harmonics=max(1, scenario.controller.periodic.heart_harmonics),
             ),
         )
-        builder.Connect(
-            systems["sensor"].GetOutputPort("measured_force"),
-            estimator.GetInputPort("measured_force"),
-        )
+        builder.Connect(systems["force_port"], estimator.GetInputPort("measured_force"))
         builder.Connect(systems["applied_control_port"], estimator.GetInputPort("control"))
         respiration_port = estimator.GetOutputPort("respiration_rate")
         heart_port = estimator.GetOutputPort("heart_rate")

@@ -126,7 +126,8 @@ def simulate(
             times = times - period
             keep = times > -0.5 * period
             times, data = times[keep], data[:, keep]
-        if not np.all(np.isfinite(data)):
+        # The raw reading may be NaN by design (an injected fault); nothing else may.
+        if name != "reading" and not np.all(np.isfinite(data)):
             first = int(np.flatnonzero(~np.all(np.isfinite(data), axis=0))[0])
             raise SimulationError(f"signal {name} became non-finite at t = {times[first]:.4f} s")
         signals[name] = (times, data)
@@ -134,10 +135,12 @@ def simulate(
 
 
 def uncontrolled(scenario: Scenario) -> Scenario:
-    """The same scenario with the robot holding its position: the paper's reference."""
+    """The same scenario with the robot holding its position: the paper's reference, the
+    motion's effect on the force alone (without the injected faults)."""
     reference = copy.deepcopy(scenario)
     reference.controller.kind = "off"
     reference.estimator.enabled = False
+    reference.faults = []
     return reference
 
 
@@ -230,12 +233,50 @@ def compute_metrics(
     }
     if "stiffness_estimate" in run.signals:
         metrics["beta_estimate_final"] = float(run.signal("stiffness_estimate")[1][-1])
+    metrics.update(safety_metrics(run))
     if reference is not None:
         if isinstance(reference, SimulationRun):
             reference = ReferenceStatistics.of(reference)
         own = ReferenceStatistics(true_error, measured_error)
         metrics.update(compensation_metrics(own, reference, controlled=controlled))
     return metrics
+
+
+def safety_metrics(run: SimulationRun) -> dict[str, Any]:
+    """What was injected, what the supervisor saw and when, and what the tissue felt.
+
+    ``faults_detected`` lists each change of the supervisor's mode with the fault that caused
+    it (``{"time", "mode", "fault"}``); ``safety_limit_violations`` counts the samples of the
+    true contact force above the safety force limit (5 N unless configured), with or without
+    a supervisor; ``nan_free`` says that no signal but the injected raw reading was ever NaN.
+    """
+    from drake_aob.design.safety import FAULTS, MODES
+    from drake_aob.faults import parse_fault
+
+    scenario = run.scenario
+    _, force = run.signal("contact_force")
+    detected = []
+    if "supervisor_status" in run.signals:
+        times, status = run.signals["supervisor_status"]
+        modes = status[0].astype(int)
+        for index in np.flatnonzero(np.diff(modes) != 0) + 1:
+            detected.append(
+                {
+                    "time": float(times[index]),
+                    "mode": MODES[modes[index]],
+                    "fault": FAULTS[int(status[1][index])],
+                }
+            )
+    return {
+        "faults": [parse_fault(text).describe() for text in scenario.faults],
+        "faults_detected": detected,
+        "nan_free": all(
+            bool(np.all(np.isfinite(data)))
+            for name, (_, data) in run.signals.items()
+            if name != "reading"
+        ),
+        "safety_limit_violations": int(np.sum(force > scenario.safety.force_limit)),
+    }
 
 
 def compensation_metrics(

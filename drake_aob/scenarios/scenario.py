@@ -29,6 +29,7 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.systems.analysis import SimulatorConfig
 
 from drake_aob.errors import InvalidDataError, InvalidParameterError
+from drake_aob.faults import parse_fault
 
 #: The scenario presets, by name.
 PRESETS = ("static", "breathing", "heart")
@@ -251,6 +252,24 @@ class SensorConfig:
 
 
 @dataclass
+class SafetyConfig:
+    """The safety supervisor (:mod:`drake_aob.design.safety`) between controller and arm.
+
+    Attributes:
+        enabled: run it (off: the controller drives the arm directly, as before).
+        force_limit: N; force_rate_limit: N/s; innovation_limit: N.
+        retract_speed, approach_speed: m/s.
+    """
+
+    enabled: bool = False
+    force_limit: float = 5.0
+    force_rate_limit: float = 1000.0
+    innovation_limit: float = 1.0
+    retract_speed: float = 0.05
+    approach_speed: float = 0.005
+
+
+@dataclass
 class ArmConfig:
     """The arm and its operational-space law.
 
@@ -258,12 +277,14 @@ class ArmConfig:
         urdf: path of the arm URDF ("" = the shipped urdf/probe_arm.urdf).
         tip_xy: horizontal position of the contact point, m.
         position_gain, damping_gain: PD gains of the position-held axes, 1/s^2 and 1/s.
+        command_limit: |u| limit of the force axis, m/s^2 (0: only the URDF's torque limits).
     """
 
     urdf: str = ""
     tip_xy: list[float] = field(default_factory=lambda: [0.30, 0.0])
     position_gain: float = 400.0
     damping_gain: float = 40.0
+    command_limit: float = 0.0
 
 
 def _default_simulator() -> SimulatorConfig:
@@ -285,7 +306,8 @@ class Scenario:
         sample_period: control period T, s.
         metrics_start: start of the window in which force errors are measured, s (the initial
             approach to the desired force lies before it).
-        tissue, motion, controller, estimator, sensor, arm: see their classes.
+        tissue, motion, controller, estimator, sensor, arm, safety: see their classes.
+        faults: injected faults, each ``NAME[:key=value,...]`` (:mod:`drake_aob.faults`).
         simulator: Drake's integrator settings.
     """
 
@@ -300,6 +322,8 @@ class Scenario:
     estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
     sensor: SensorConfig = field(default_factory=SensorConfig)
     arm: ArmConfig = field(default_factory=ArmConfig)
+    safety: SafetyConfig = field(default_factory=SafetyConfig)
+    faults: list[str] = field(default_factory=list)
     simulator: SimulatorConfig = field(default_factory=_default_simulator)
 
 
@@ -366,6 +390,16 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
             refuse("motion.file", "", "a CSV file path")
         if not Path(scenario.motion.file).exists():
             refuse("motion.file", scenario.motion.file, "an existing CSV file")
+    for text in scenario.faults:
+        fault = parse_fault(text)
+        if fault.kind == "arrhythmia" and scenario.motion.kind != "heart":
+            refuse("faults", text, "an arrhythmia only on the synthetic heart motion")
+        if fault.start >= scenario.duration:
+            refuse("faults", text, f"a start before the end of the run, {scenario.duration:g} s")
+    safety = scenario.safety
+    for name in ("force_limit", "force_rate_limit", "innovation_limit", "retract_speed"):
+        positive(f"safety.{name}", getattr(safety, name), "")
+    positive("safety.approach_speed", safety.approach_speed, "m/s")
     return scenario
 
 

@@ -104,11 +104,22 @@ def AobForceController_(T):
         :class:`RetunePolicy` reads the respiration and heart rates and turns its oscillators at
         them.
 
+        With ``anti_windup`` it also reads the control the axis actually applied (after the
+        clamp of the operational-space law or a supervisor's override, less any feed-forward):
+        where it differs from its own, the observer predicts with the applied one, so that the
+        active state estimates the real disturbance instead of winding up while the command
+        saturates. Where they agree (the linear loop the margins analyse) nothing changes.
+        With ``supervised`` it reads whether a safety supervisor has it engaged; while not, its
+        output tracks the applied control (the random-walk state absorbs the difference), so
+        that it takes over again without a bump.
+
         Input ports:   measured_force y (N), desired_force r (N),
                        stiffness_estimate beta (N/m; only with a re-design policy),
-                       respiration_rate, heart_rate (Hz; only with a re-tune policy)
+                       respiration_rate, heart_rate (Hz; only with a re-tune policy),
+                       applied_control (m/s^2; with anti_windup), engaged (1/0; supervised)
         Output ports:  control u (m/s^2), state_estimate x_hat (OCF states),
-                       active_state H_d d_hat (m/s^2, the input-equivalent disturbance estimate)
+                       active_state H_d d_hat (m/s^2, the input-equivalent disturbance estimate),
+                       force_prediction (N, the model's force at the next sample)
         State:         one discrete group [x_hat_a; u; beta in use] (+, with a re-tune policy,
                        the rates of the Kalman gain in use and the rates the oscillators turn
                        at), updated every T (offset 0)
@@ -117,6 +128,8 @@ def AobForceController_(T):
             design: the nominal :class:`ActiveObserverDesign`.
             redesign: optional :class:`RedesignPolicy` (float only).
             retune: optional :class:`RetunePolicy` (float only; a periodic design).
+            anti_windup: read the applied control (float only).
+            supervised: read the supervisor's engagement (float only; needs anti_windup).
         """
 
         def _construct(
@@ -124,9 +137,17 @@ def AobForceController_(T):
             design: ActiveObserverDesign,
             redesign: RedesignPolicy | None = None,
             retune: RetunePolicy | None = None,
+            anti_windup: bool = False,
+            supervised: bool = False,
             converter=None,
         ):
             LeafSystem_[T].__init__(self, converter=converter)
+            if (anti_windup or supervised) and T is not float:
+                raise InvalidParameterError(
+                    "anti_windup/supervised", "on", "off for AutoDiffXd (the linear loop)"
+                )
+            if supervised and not anti_windup:
+                raise InvalidParameterError("supervised", True, "used with anti_windup")
             if (redesign is not None or retune is not None) and T is not float:
                 raise InvalidParameterError(
                     "redesign/retune",
@@ -139,6 +160,8 @@ def AobForceController_(T):
             self.design = design
             self.redesign = redesign
             self.retune = retune
+            self.anti_windup = anti_windup
+            self.supervised = supervised
             self._step = AobStep(design)
             self._period = design.plant.sample_period
             self._redesign_every = (
@@ -165,6 +188,10 @@ def AobForceController_(T):
                 self._rate_inputs = [
                     self.DeclareVectorInputPort(f"{source}_rate", 1) for source in RATE_SOURCES
                 ]
+            if anti_windup:
+                self._applied_control = self.DeclareVectorInputPort("applied_control", 1)
+            if supervised:
+                self._engaged = self.DeclareVectorInputPort("engaged", 1)
             state = {self.xd_ticket()}
             self.DeclareVectorOutputPort(
                 "control", 1, self._calc_control, prerequisites_of_calc=state
@@ -179,9 +206,20 @@ def AobForceController_(T):
             self.DeclareVectorOutputPort(
                 "active_state", 1, self._calc_active_state, prerequisites_of_calc=state
             )
+            self.DeclareVectorOutputPort(
+                "force_prediction", 1, self._calc_force_prediction, prerequisites_of_calc=state
+            )
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other.design, other.redesign, other.retune, converter=converter)
+            Impl._construct(
+                self,
+                other.design,
+                other.redesign,
+                other.retune,
+                other.anti_windup,
+                other.supervised,
+                converter=converter,
+            )
 
         def _update(self, context, discrete_state):
             state = context.get_discrete_state_vector().CopyToVector()
@@ -190,6 +228,13 @@ def AobForceController_(T):
             if T is float and not (math.isfinite(y) and math.isfinite(r)):
                 require_finite_signals(context.get_time(), measured_force=y, desired_force=r)
             n = self._n
+            applied = None
+            if self.anti_windup:
+                applied = self._applied_control.Eval(context)[0]
+                own = state[n]
+                if math.isfinite(applied) and abs(applied - own) > 1e-9 * (1.0 + abs(own)):
+                    # The axis applied another input: predict with what the plant received.
+                    state[n] = applied
             new = np.array(state)
             if T is not float:
                 estimate, control = aob_update(self.design, state[:n], state[n], y, r)
@@ -202,6 +247,11 @@ def AobForceController_(T):
                 new[: n + 1] = step(state[: n + 1], y, r)
             if self._redesign_every is not None:
                 self._maybe_redesign(context, new, r)
+            if self.supervised and not self._engaged.Eval(context)[0] > 0.5:
+                # Held by the supervisor: at rest at the force it reads under the applied
+                # control, so that it takes over again from a consistent, unwound state.
+                new[:n] = self.design.resting_estimate(y, applied)
+                new[n] = applied
             discrete_state.set_value(new)
 
         def _periodic_update(self, context, state, new, y, r):
@@ -317,6 +367,14 @@ def AobForceController_(T):
         def _calc_state_estimate(self, context, output):
             state = context.get_discrete_state_vector().CopyToVector()
             output.SetFromVector(state[: self.design.plant.discrete.num_states])
+
+        def _calc_force_prediction(self, context, output):
+            # The force the model expects at the next sample: C_a (Phi_a x_hat_a + Gamma_a u).
+            state = context.get_discrete_state_vector().CopyToVector()
+            design = self.design
+            n = self._n
+            predicted = design.Phi_a @ state[:n] + design.Gamma_a * state[n]
+            output.SetAtIndex(0, design.C_a @ predicted)
 
         def _calc_active_state(self, context, output):
             state = context.get_discrete_state_vector().CopyToVector()

@@ -24,7 +24,11 @@ def PiForceController_(T):
     class Impl(LeafSystem_[T]):
         """Explicit PI force control with anti-windup (:mod:`drake_aob.design.pi_control`).
 
-        Input ports:   measured_force y (N), desired_force r (N)
+        With ``anti_windup`` it also reads the control the axis applied: where the axis clamped
+        it, the integrator holds (conditional integration on the actual limit).
+
+        Input ports:   measured_force y (N), desired_force r (N),
+                       applied_control (m/s^2; with anti_windup)
         Output ports:  control u (m/s^2)
         State:         one discrete group [integral of the force error (N s); u], updated
                        every T (offset 0)
@@ -32,21 +36,25 @@ def PiForceController_(T):
         Args:
             design: the :class:`~drake_aob.design.pi_control.PiDesign`. For AutoDiffXd the
                 linear law runs without the anti-windup clamp (linearise inside the limit).
+            anti_windup: read the applied control (float only).
         """
 
-        def _construct(self, design: PiDesign, converter=None):
+        def _construct(self, design: PiDesign, anti_windup: bool = False, converter=None):
             LeafSystem_[T].__init__(self, converter=converter)
             self.design = design
+            self.anti_windup = anti_windup and T is float
             self.DeclareDiscreteState(design.initial_state())
             self.DeclarePeriodicDiscreteUpdateEvent(design.plant.sample_period, 0.0, self._update)
             self._measured_force = self.DeclareVectorInputPort("measured_force", 1)
             self._desired_force = self.DeclareVectorInputPort("desired_force", 1)
+            if self.anti_windup:
+                self._applied_control = self.DeclareVectorInputPort("applied_control", 1)
             self.DeclareVectorOutputPort(
                 "control", 1, self._calc_control, prerequisites_of_calc={self.xd_ticket()}
             )
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other.design, converter=converter)
+            Impl._construct(self, other.design, other.anti_windup, converter=converter)
 
         def _update(self, context, discrete_state):
             y = self._measured_force.Eval(context)[0]
@@ -55,7 +63,16 @@ def PiForceController_(T):
             if T is float:
                 if not (math.isfinite(y) and math.isfinite(r)):
                     require_finite_signals(context.get_time(), measured_force=y, desired_force=r)
-                discrete_state.set_value(limited_pi_update(self.design, state, y, r))
+                new = limited_pi_update(self.design, state, y, r)
+                if self.anti_windup:
+                    applied = self._applied_control.Eval(context)[0]
+                    if abs(applied - state[1]) > 1e-9 * (1.0 + abs(state[1])):
+                        new[0] = state[0]  # the axis clamped u: the integrator holds
+                        error = r - y
+                        new[1] = self.design.proportional_gain * error + (
+                            self.design.integral_gain * state[0]
+                        )
+                discrete_state.set_value(new)
             else:
                 discrete_state.set_value(pi_update(self.design, state, y, r))
 

@@ -1,0 +1,120 @@
+"""The safety supervisor as a 1 ms discrete system between the controller and the arm."""
+
+from __future__ import annotations
+
+import math
+
+from pydrake.systems.framework import LeafSystem
+
+from drake_aob.design.safety import (
+    FAULT,
+    LAST_GOOD,
+    MODE,
+    SafetyLimits,
+    axis_command,
+    detect,
+    supervise,
+)
+
+
+class SafetySupervisor(LeafSystem):
+    """Guards the tissue: checks every reading, holds or retracts, re-engages when safe.
+
+    Runs :func:`drake_aob.design.safety.supervise` every sample. The force it passes to the
+    controller and the operational-space law never carries a bad sample (it is the
+    controller's prediction there), and the command it passes to the axis is the controller's
+    while engaged, its own hold, retract or approach speed loop otherwise.
+
+    Input ports:   measured_force (N, the raw reading), command (m/s^2, the controller's,
+                   feed-forward included), force_prediction (N, the controller's one-step
+                   prediction; NaN if it has none), tool_tip_state [p; v] (m, m/s)
+    Output ports:  safe_force (N), applied_command (m/s^2), engaged (1/0),
+                   status [mode; last fault] (codes of drake_aob.design.safety)
+    State:         one discrete group (drake_aob.design.safety's layout), updated every
+                   ``sample_period``
+
+    Args:
+        limits: the :class:`~drake_aob.design.safety.SafetyLimits`.
+        velocity_gain: kv of the axis, 1/s.
+        sample_period: s.
+    """
+
+    def __init__(self, limits: SafetyLimits, velocity_gain: float, sample_period: float = 1e-3):
+        super().__init__()
+        self.limits = limits
+        self.velocity_gain = velocity_gain
+        self.sample_period = sample_period
+        self._reading = self.DeclareVectorInputPort("measured_force", 1)
+        self._command = self.DeclareVectorInputPort("command", 1)
+        self._prediction = self.DeclareVectorInputPort("force_prediction", 1)
+        self._tool = self.DeclareVectorInputPort("tool_tip_state", 6)
+        self.DeclareDiscreteState(limits.initial_state())
+        self.DeclarePeriodicDiscreteUpdateEvent(sample_period, 0.0, self._update)
+        state = {self.xd_ticket()}
+        # The safe force depends on the reading and the prediction now, not on the command:
+        # no algebraic loop through the controller.
+        self.DeclareVectorOutputPort(
+            "safe_force",
+            1,
+            self._calc_safe_force,
+            prerequisites_of_calc=state | {self._reading.ticket(), self._prediction.ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "applied_command",
+            1,
+            self._calc_applied_command,
+            prerequisites_of_calc=state | {self._command.ticket(), self._tool.ticket()},
+        )
+        self.DeclareVectorOutputPort("engaged", 1, self._calc_engaged, prerequisites_of_calc=state)
+        self.DeclareVectorOutputPort("status", 2, self._calc_status, prerequisites_of_calc=state)
+
+    def _step(self, context):
+        state = context.get_discrete_state_vector().CopyToVector()
+        return supervise(
+            self.limits,
+            state,
+            context.get_time(),
+            self._reading.Eval(context)[0],
+            self._prediction.Eval(context)[0],
+            self._command.Eval(context)[0],
+            -self._tool.Eval(context)[5],
+            self.velocity_gain,
+            self.sample_period,
+        )
+
+    def _calc_safe_force(self, context, output):
+        # The same decision the update makes for this sample, without the command.
+        state = context.get_discrete_state_vector().CopyToVector()
+        reading = self._reading.Eval(context)[0]
+        prediction = self._prediction.Eval(context)[0]
+        fault, _ = detect(self.limits, state, reading, prediction, self.sample_period)
+        if not fault:
+            output.SetAtIndex(0, reading)
+            return
+        safe = prediction if math.isfinite(prediction) else state[LAST_GOOD]
+        output.SetAtIndex(0, safe if math.isfinite(safe) else 0.0)
+
+    def _calc_applied_command(self, context, output):
+        # The mode decided at the last update holds until the next.
+        mode = int(context.get_discrete_state_vector().GetAtIndex(MODE))
+        output.SetAtIndex(
+            0,
+            axis_command(
+                self.limits,
+                mode,
+                self._command.Eval(context)[0],
+                -self._tool.Eval(context)[5],
+                self.velocity_gain,
+            ),
+        )
+
+    def _calc_engaged(self, context, output):
+        output.SetAtIndex(0, float(context.get_discrete_state_vector().GetAtIndex(MODE) == 0))
+
+    def _calc_status(self, context, output):
+        state = context.get_discrete_state_vector()
+        output.SetFromVector([state.GetAtIndex(MODE), state.GetAtIndex(FAULT)])
+
+    def _update(self, context, discrete_state):
+        new, _, _ = self._step(context)
+        discrete_state.set_value(new)
