@@ -187,6 +187,36 @@ def test_the_law_clamps_the_command_to_the_effort_limits_and_says_what_it_applie
         np.testing.assert_allclose(torque, tau_0 + b * applied)
 
 
+def test_the_law_keeps_every_joint_speed_within_its_urdf_limit(arm):
+    # A joint at 1.99 of its 2 rad/s: only commands that keep it under 2 rad/s at the next
+    # sample are allowed, so the interval is narrower than at rest.
+    law = OperationalSpaceController(arm, 10.0, [0.30, 0.0, 0.05], update_period=1e-3)
+    limits = arm.GetVelocityUpperLimits()
+    at_rest = law.initial_state(arm_state(), 1.0)[-2:]
+    state = arm_state(v=(0.0, 1.99, 0.0))
+    held = law.initial_state(state, 1.0)
+    low, high = held[-2:]
+    assert high - low < at_rest[1] - at_rest[0]
+    tau_0, b = law.affine_law(state, 1.0)
+    context = arm.CreateDefaultContext()
+    arm.SetPositionsAndVelocities(context, state)
+    generalized_force = law._kinematics.tool_tip(state)[2][2] * 1.0
+    arm.get_applied_generalized_force_input_port().FixValue(context, generalized_force)
+    for command in (low, high):
+        arm.get_actuation_input_port().FixValue(context, tau_0 + b * command)
+        accelerations = arm.EvalTimeDerivatives(context).CopyToVector()[3:]
+        next_speed = state[3:] + 1e-3 * accelerations
+        assert np.all(np.abs(next_speed) <= limits + 1e-6)
+    # One step further and some joint would exceed its limit.
+    arm.get_actuation_input_port().FixValue(context, tau_0 + b * (high + 0.01 * (high - low)))
+    accelerations = arm.EvalTimeDerivatives(context).CopyToVector()[3:]
+    beyond = np.abs(state[3:] + 1e-3 * accelerations) > limits
+    arm.get_actuation_input_port().FixValue(context, tau_0 + b * (low - 0.01 * (high - low)))
+    accelerations = arm.EvalTimeDerivatives(context).CopyToVector()[3:]
+    below = np.abs(state[3:] + 1e-3 * accelerations) > limits
+    assert beyond.any() or below.any()
+
+
 def test_continuous_law_is_the_held_law_evaluated_now(arm):
     continuous = OperationalSpaceController(arm, 10.0, [0.30, 0.0, 0.05], update_period=None)
     assert continuous.num_discrete_state_groups() == 0

@@ -59,8 +59,9 @@ MISSING, STALE, RATE, INNOVATION, OVER_LIMIT, CONTACT_LOST = 1, 2, 3, 4, 5, 6
     LOW_SINCE,
     RELEASED,
     OVER_COUNT,
-) = range(10)
-NUM_STATES = 10
+    LAST_GOOD_TIME,
+) = range(11)
+NUM_STATES = 11
 
 
 @dataclass(frozen=True)
@@ -138,32 +139,35 @@ class SafetyLimits:
         state[MODE] = REAPPROACH
         state[LAST_GOOD] = state[PREVIOUS] = math.nan
         state[FAULT_SEEN] = state[LOW_SINCE] = state[RELEASED] = -math.inf
+        state[LAST_GOOD_TIME] = -math.inf
         return state
 
 
 def detect(
     limits: SafetyLimits,
     state: NDArray[np.float64],
+    time: float,
     reading: float,
     prediction: float,
     sample_period: float,
 ) -> tuple[int, int]:
     """The sensor fault of this sample (0: none) and the new count of identical readings.
 
-    The innovation test runs only while engaged: otherwise the controller is not in charge and
-    its prediction means nothing.
+    The rate test compares the reading with the last good one, at the rate limit times the
+    time since: a spike longer than a sample stays a fault until the reading is back within
+    reach of where the force was. The innovation test runs only while engaged: otherwise the
+    controller is not in charge and its prediction means nothing.
     """
     if not math.isfinite(reading):
         return MISSING, 0
-    previous = state[PREVIOUS]
-    count = int(state[STALE_COUNT]) + 1 if reading == previous else 0
+    count = int(state[STALE_COUNT]) + 1 if reading == state[PREVIOUS] else 0
     if count >= limits.stale_samples:
         return STALE, count
-    if (
-        math.isfinite(previous)
-        and abs(reading - previous) > limits.force_rate_limit * sample_period
-    ):
-        return RATE, count
+    last_good = state[LAST_GOOD]
+    if math.isfinite(last_good):
+        elapsed = max(time - state[LAST_GOOD_TIME], sample_period)
+        if abs(reading - last_good) > limits.force_rate_limit * elapsed:
+            return RATE, count
     engaged = int(state[MODE]) == ENGAGED
     if (
         engaged
@@ -172,6 +176,26 @@ def detect(
     ):
         return INNOVATION, count
     return 0, count
+
+
+def safe_force(
+    limits: SafetyLimits,
+    state: NDArray[np.float64],
+    time: float,
+    reading: float,
+    prediction: float,
+    sample_period: float,
+) -> tuple[float, int, int]:
+    """``(force for the controller, sensor fault, count of identical readings)`` of a sample.
+
+    A bad sample never reaches the controller: it gets its own prediction instead, or the last
+    good reading without one (0 before any).
+    """
+    fault, count = detect(limits, state, time, reading, prediction, sample_period)
+    if not fault:
+        return reading, fault, count
+    safe = prediction if math.isfinite(prediction) else state[LAST_GOOD]
+    return (safe if math.isfinite(safe) else 0.0), fault, count
 
 
 def supervise(
@@ -191,16 +215,12 @@ def supervise(
     ``penetration_rate`` the tool's speed into the tissue, m/s.
     """
     new = np.array(state)
-    sensor_fault, new[STALE_COUNT] = detect(limits, state, reading, prediction, sample_period)
+    safe, sensor_fault, new[STALE_COUNT] = safe_force(
+        limits, state, time, reading, prediction, sample_period
+    )
     clean = sensor_fault == 0
     if clean:
-        safe = reading
-        new[LAST_GOOD] = reading
-    else:
-        # The bad sample never reaches the controller: its own prediction, or the last good one.
-        safe = prediction if math.isfinite(prediction) else state[LAST_GOOD]
-        if not math.isfinite(safe):
-            safe = 0.0
+        new[LAST_GOOD], new[LAST_GOOD_TIME] = reading, time
     previous = state[PREVIOUS]
     if math.isfinite(reading):
         new[PREVIOUS] = reading

@@ -535,7 +535,7 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
         desired = builder.AddNamedSystem(
             "desired_force", ConstantVectorSource([config.desired_force])
         )
-        time_constant = reference_time_constant(scenario, design)
+        time_constant = reference_time_constant(scenario)
         if time_constant > 0.0:
             shaped = builder.AddNamedSystem(
                 "reference_filter", FirstOrderLowPassFilter(time_constant)
@@ -737,11 +737,17 @@ def _add_visualization(builder, meshcat, disturbance, surface: float, tip_xy) ->
     )
 
 
-def reference_time_constant(scenario: Scenario, design: ActiveObserverDesign) -> float:
-    """Time constant of the desired-force filter, s (see ``ControllerConfig``)."""
+def reference_time_constant(scenario: Scenario) -> float:
+    """Time constant of the desired-force filter, s (see ``ControllerConfig``).
+
+    By default ``alpha / beta`` of the design tissue, for every controller: each tracks the
+    same shaped desired force (the KB AOB's zero cancelled), and a controller designed on
+    another model (the elastic AOB) is not handed a raw step that saturates the arm.
+    """
     configured = scenario.controller.reference_time_constant
     if configured is None:
-        return design.plant.zero_time_constant
+        tissue = scenario.controller.design_tissue
+        return tissue["alpha"] / tissue["beta"]
     if configured < 0.0 or not math.isfinite(configured):
         raise InvalidParameterError(
             "controller.reference_time_constant",

@@ -197,9 +197,11 @@ class ControllerConfig:
         rise_time, pole_s, pole_z: exactly one: the triple closed-loop pole.
         qx, qp, r: AOB covariances.
         reference_time_constant: first-order filter on the desired force, s. None (the
-            default) cancels the tissue zero ``s = -beta/alpha`` of the design model, so that
-            the step response has only the designed poles and no overshoot; 0 turns it off
-            (the paper's analysis: the s = -10 design then overshoots by 2.0 %).
+            default) is ``alpha/beta`` of ``design_tissue`` for every controller: it cancels
+            the tissue zero ``s = -beta/alpha`` of the KB design model, so that the step
+            response has only the designed poles and no overshoot, and every controller
+            tracks the same shaped desired force; 0 turns it off (the paper's analysis: the
+            s = -10 design then overshoots by 2.0 %).
         periodic: the periodic AOB's settings.
         feedforward: the surface-motion feed-forward's settings.
         pi, impedance: the baselines' settings.

@@ -66,10 +66,12 @@ def OperationalSpaceController_(T):
         AOB's ``u_k`` from the same tick); with ``update_period=None`` the law is instead
         evaluated continuously (for Drake's linearisation, which needs a continuous plant).
 
-        The URDF's joint effort limits are respected: the held law also keeps the interval of
-        commands ``u`` whose torques are all within them (and within ``command_limit``), the
-        command is clamped to it, and the command actually applied is an output, so that the
-        controller can predict with it instead of winding up (anti-windup).
+        The URDF's joint effort and velocity limits are respected: the held law also keeps the
+        interval of commands ``u`` whose torques are all within the effort limits, whose joint
+        accelerations keep every joint speed within its limit at the next sample (and within
+        ``command_limit``); the command is clamped to it, and the command actually applied is
+        an output, so that the controller can predict with it instead of winding up
+        (anti-windup).
 
         Input ports:   arm_state [q; v] (rad, rad/s), force_command u (m/s^2, penetration axis),
                        measured_force f (N)
@@ -114,6 +116,7 @@ def OperationalSpaceController_(T):
             self.update_period = update_period
             self.command_limit = command_limit
             self._effort_limits = np.asarray(plant.GetEffortUpperLimits(), dtype=float)
+            self._velocity_limits = np.asarray(plant.GetVelocityUpperLimits(), dtype=float)
             nv = plant.num_velocities()
             self._arm_state = self.DeclareVectorInputPort("arm_state", plant.num_multibody_states())
             self._force_command = self.DeclareVectorInputPort("force_command", 1)
@@ -150,6 +153,12 @@ def OperationalSpaceController_(T):
 
         def affine_law(self, arm_state, measured_force):
             """``(tau_0, b)`` with ``tau = tau_0 + b u`` at this arm state and measured force."""
+            tau_0, b, _, _ = self._law(arm_state, measured_force)
+            return tau_0, b
+
+        def _law(self, arm_state, measured_force):
+            """``(tau_0, b, qdd_0, qdd_b)``: the torque and the joint acceleration it gives,
+            each affine in ``u``."""
             p, tip_velocity, J = self._kinematics.tool_tip(arm_state)
             Jdot_v = self._kinematics.bias_acceleration()
             plant, context = self._kinematics.plant, self._kinematics.context
@@ -167,33 +176,49 @@ def OperationalSpaceController_(T):
                 + self._damping * v
                 - J[2] * measured_force
             )
-            M_Jinv = M @ _inverse(J)
-            return M_Jinv @ (a_des - Jdot_v) + bias, M_Jinv @ command_direction
+            J_inverse = _inverse(J)
+            qdd_0, qdd_b = J_inverse @ (a_des - Jdot_v), J_inverse @ command_direction
+            return M @ qdd_0 + bias, M @ qdd_b, qdd_0, qdd_b
 
-        def command_bounds(self, tau_0, b) -> tuple[float, float]:
-            """The commands whose torques ``tau_0 + b u`` keep every joint's effort limit."""
+        def command_bounds(self, tau_0, b, v=None, qdd_0=None, qdd_b=None) -> tuple[float, float]:
+            """The commands whose torques ``tau_0 + b u`` keep every joint's effort limit and,
+            given the joint speeds ``v`` and accelerations ``qdd_0 + qdd_b u``, every joint's
+            speed limit one sample ahead."""
             low, high = -self.command_limit, self.command_limit
-            for torque, gain, limit in zip(tau_0, b, self._effort_limits, strict=True):
+            values, gains, limits = list(tau_0), list(b), list(self._effort_limits)
+            if v is not None and self.update_period is not None:
+                period = self.update_period
+                values += list(v + period * qdd_0)
+                gains += list(period * qdd_b)
+                limits += list(self._velocity_limits)
+            for value, gain, limit in zip(values, gains, limits, strict=True):
+                # |value + gain u| <= limit.
                 if gain > 0.0:
                     low, high = (
-                        max(low, (-limit - torque) / gain),
-                        min(high, (limit - torque) / gain),
+                        max(low, (-limit - value) / gain),
+                        min(high, (limit - value) / gain),
                     )
                 elif gain < 0.0:
                     low, high = (
-                        max(low, (limit - torque) / gain),
-                        min(high, (-limit - torque) / gain),
+                        max(low, (limit - value) / gain),
+                        min(high, (-limit - value) / gain),
                     )
             if low > high:
                 # The law alone exceeds a limit: the least violating command.
                 low = high = 0.5 * (low + high)
             return low, high
 
+        def _held_law(self, arm_state, measured_force) -> np.ndarray:
+            """The held state of an update: the law and its interval of commands."""
+            tau_0, b, qdd_0, qdd_b = self._law(arm_state, measured_force)
+            v = arm_state[self._kinematics.num_positions :]
+            bounds = self.command_bounds(tau_0, b, v, qdd_0, qdd_b)
+            return np.concatenate([tau_0, b, bounds])
+
         def _update_torque(self, context, discrete_state):
-            tau_0, b = self.affine_law(
-                self._arm_state.Eval(context), self._measured_force.Eval(context)[0]
+            discrete_state.set_value(
+                self._held_law(self._arm_state.Eval(context), self._measured_force.Eval(context)[0])
             )
-            discrete_state.set_value(np.concatenate([tau_0, b, self.command_bounds(tau_0, b)]))
 
         def _held(self, context):
             """``(tau_0, b, u)``: the held law and the clamped command (the law continuous:
@@ -218,8 +243,7 @@ def OperationalSpaceController_(T):
 
         def initial_state(self, arm_state, measured_force: float = 0.0) -> np.ndarray:
             """The held law for a context that starts at ``arm_state``."""
-            tau_0, b = self.affine_law(np.asarray(arm_state, float), measured_force)
-            return np.concatenate([tau_0, b, self.command_bounds(tau_0, b)])
+            return self._held_law(np.asarray(arm_state, float), measured_force)
 
     return Impl
 

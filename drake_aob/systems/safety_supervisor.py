@@ -2,17 +2,14 @@
 
 from __future__ import annotations
 
-import math
-
 from pydrake.systems.framework import LeafSystem
 
 from drake_aob.design.safety import (
     FAULT,
-    LAST_GOOD,
     MODE,
     SafetyLimits,
     axis_command,
-    detect,
+    safe_force,
     supervise,
 )
 
@@ -84,15 +81,15 @@ class SafetySupervisor(LeafSystem):
 
     def _calc_safe_force(self, context, output):
         # The same decision the update makes for this sample, without the command.
-        state = context.get_discrete_state_vector().CopyToVector()
-        reading = self._reading.Eval(context)[0]
-        prediction = self._prediction.Eval(context)[0]
-        fault, _ = detect(self.limits, state, reading, prediction, self.sample_period)
-        if not fault:
-            output.SetAtIndex(0, reading)
-            return
-        safe = prediction if math.isfinite(prediction) else state[LAST_GOOD]
-        output.SetAtIndex(0, safe if math.isfinite(safe) else 0.0)
+        safe, _, _ = safe_force(
+            self.limits,
+            context.get_discrete_state_vector().CopyToVector(),
+            context.get_time(),
+            self._reading.Eval(context)[0],
+            self._prediction.Eval(context)[0],
+            self.sample_period,
+        )
+        output.SetAtIndex(0, safe)
 
     def _calc_applied_command(self, context, output):
         # The mode decided at the last update holds until the next.

@@ -1,0 +1,157 @@
+"""Every fault on every motion and controller, under the safety supervisor: the fault matrix.
+
+:func:`fault_matrix` runs one simulation per (experiment, controller, fault) cell, in worker
+processes, with the supervisor on and the fault at ``start``, and reports per cell what the
+tissue felt (maximum true contact force, samples above the limit), whether every signal stayed
+finite, and what the supervisor saw: the first mode change at or after the fault
+(``detection_s`` after ``start``, and which fault it named) and when it was engaged again.
+
+A fault of the reading that carries information (a spike, a missing or stale sample, a stuck
+sensor) is *detectable*; a slow bias drift and extra noise are not faults the supervisor can
+tell from the tissue, and the tissue and motion faults (a stiffer tissue, a surface jumping
+away, an arrhythmia) are detected through their effect (the force over the limit, the contact
+lost) when they have one. :data:`DETECTABLE` lists the first kind.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from drake_aob.faults import FAULT_KINDS
+from drake_aob.scenarios.controllers import apply_controller
+from drake_aob.scenarios.experiment import safety_metrics, simulate
+from drake_aob.scenarios.scenario import Scenario, dump_scenario, preset, scenario_from_text
+
+#: Faults the supervisor must detect from the reading alone.
+DETECTABLE = ("spike", "dropout", "nan", "stuck")
+#: Faults that apply only to the synthetic heart (its rate is what changes).
+HEART_ONLY = ("arrhythmia",)
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One run of the matrix and what it measured.
+
+    Attributes:
+        experiment, controller, fault: what ran (the fault a kind, at its default parameters
+            but ``start``).
+        nan_free: no signal but the raw reading was ever non-finite.
+        max_force_N: maximum true contact force after the fault started, N.
+        violations: samples of the true contact force above the limit.
+        detection_s: s from the fault's start to the supervisor's first mode change (None:
+            none).
+        detected_as: the fault the supervisor named then ("" if none).
+        reengaged_s: s from the fault's start to the last hand-back to the controller (None:
+            it never left, or never came back).
+    """
+
+    experiment: str
+    controller: str
+    fault: str
+    nan_free: bool
+    max_force_N: float
+    violations: int
+    detection_s: float | None
+    detected_as: str
+    reengaged_s: float | None
+
+
+def cell_scenario(
+    experiment: str, controller: str, fault: str, start: float, duration: float
+) -> Scenario:
+    """The scenario of one cell: the experiment's preset, the controller, the supervisor on."""
+    scenario = apply_controller(preset(experiment), controller)
+    scenario.duration = duration
+    scenario.metrics_start = min(scenario.metrics_start, 0.5 * start)
+    scenario.safety.enabled = True
+    scenario.faults = [f"{fault}:start={start:g}"]
+    return scenario
+
+
+def _run(job: tuple[str, str, str, str, float]) -> Cell:
+    text, experiment, controller, fault, start = job
+    scenario = scenario_from_text(text)
+    run = simulate(scenario)
+    safety = safety_metrics(run)
+    times, force = run.signal("contact_force")
+    after = times >= start
+    events = [event for event in safety["faults_detected"] if event["time"] >= start]
+    detection = events[0] if events else None
+    engaged = [event for event in events if event["mode"] == "engaged"]
+    return Cell(
+        experiment=experiment,
+        controller=controller,
+        fault=fault,
+        nan_free=safety["nan_free"],
+        max_force_N=float(np.max(force[after])),
+        violations=safety["safety_limit_violations"],
+        detection_s=None if detection is None else detection["time"] - start,
+        detected_as="" if detection is None else detection["fault"],
+        reengaged_s=engaged[-1]["time"] - start if engaged else None,
+    )
+
+
+def fault_matrix(
+    experiments: Sequence[str] = ("breathing", "heart"),
+    controllers: Sequence[str] = ("aob", "aob_periodic"),
+    faults: Sequence[str] = tuple(FAULT_KINDS),
+    *,
+    start: float = 6.0,
+    duration: float = 10.0,
+    workers: int | None = None,
+    progress: Callable[[Cell], None] | None = None,
+) -> list[Cell]:
+    """Run every cell (the heart-only faults on the heart only), in the order given.
+
+    ``progress`` is called with each finished cell.
+    """
+    jobs = []
+    for experiment in experiments:
+        for controller in controllers:
+            for fault in faults:
+                if fault in HEART_ONLY and experiment != "heart":
+                    continue
+                scenario = cell_scenario(experiment, controller, fault, start, duration)
+                jobs.append((dump_scenario(scenario), experiment, controller, fault, start))
+    workers = max(1, min(workers or os.cpu_count() or 1, len(jobs)))
+    cells: dict[tuple[str, str, str], Cell] = {}
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(workers, mp_context=context) as pool:
+        for future in as_completed([pool.submit(_run, job) for job in jobs]):
+            cell = future.result()
+            cells[cell.experiment, cell.controller, cell.fault] = cell
+            if progress is not None:
+                progress(cell)
+    return [cells[job[1], job[2], job[3]] for job in jobs]
+
+
+def markdown_table(cells: Sequence[Cell], force_limit: float = 5.0) -> str:
+    """The matrix as a markdown table, one row per cell."""
+    lines = [
+        "| motion | controller | fault | NaN-free | max force (N) | samples > "
+        f"{force_limit:g} N | detected after (ms) | as | engaged again after (ms) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+
+    def ms(value: float | None) -> str:
+        return "-" if value is None else f"{1e3 * value:.0f}"
+
+    for cell in cells:
+        lines.append(
+            f"| {cell.experiment} | {cell.controller} | {cell.fault} | "
+            f"{'yes' if cell.nan_free else 'NO'} | {cell.max_force_N:.2f} | {cell.violations} | "
+            f"{ms(cell.detection_s)} | {cell.detected_as or '-'} | {ms(cell.reengaged_s)} |"
+        )
+    return "\n".join(lines)
+
+
+def as_json(cells: Sequence[Cell]) -> list[dict[str, Any]]:
+    """The cells as JSON-ready dicts."""
+    return [dict(cell.__dict__) for cell in cells]

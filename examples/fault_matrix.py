@@ -1,0 +1,40 @@
+"""The fault matrix: every fault on breathing and heart motion, the paper's and the periodic AOB.
+
+    python examples/fault_matrix.py [--workers 2] [--json FILE]
+
+Each cell is a 10 s run of the experiment's preset with the safety supervisor on (force limit
+5 N) and one fault at t = 6 s at its default parameters (drake_aob.faults). Prints the matrix as
+a markdown table: NaN-free, the maximum true contact force after the fault, the samples above
+the limit, when the supervisor first reacted and to what, and when it handed back to the
+controller. --json writes the cells as well (refusing to overwrite a file).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from drake_aob.studies.fault_matrix import as_json, fault_matrix, markdown_table
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--json", type=Path, metavar="FILE")
+    arguments = parser.parse_args()
+    if arguments.json is not None and arguments.json.exists():
+        parser.error(f"--json {arguments.json} exists; choose another file")
+
+    def report(cell) -> None:
+        print(f"  {cell.experiment} {cell.controller} {cell.fault}", file=sys.stderr)
+
+    cells = fault_matrix(workers=arguments.workers, progress=report)
+    print(markdown_table(cells))
+    if arguments.json is not None:
+        arguments.json.write_text(json.dumps(as_json(cells), indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()

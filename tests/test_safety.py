@@ -1,0 +1,208 @@
+"""The safety supervisor, fault injection and anti-windup (drake_aob.design.safety, faults)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from drake_aob.design import safety
+from drake_aob.design.safety import SafetyLimits, supervise
+from drake_aob.errors import InvalidParameterError
+from drake_aob.faults import FAULT_KINDS, FaultSpec, parse_fault
+from drake_aob.scenarios.controllers import apply_controller
+from drake_aob.scenarios.experiment import compute_metrics, simulate
+from drake_aob.scenarios.scenario import preset
+
+LIMITS = SafetyLimits()
+T = 1e-3
+
+
+def run_supervisor(readings, *, prediction=None, start_mode=safety.ENGAGED, rate=0.0):
+    """Feed a sequence of readings; return the modes, safe forces and commands."""
+    state = LIMITS.initial_state()
+    state[safety.MODE] = start_mode
+    modes, safe, commands = [], [], []
+    for k, reading in enumerate(readings):
+        # No prediction by default: a bad sample is replaced by the last good one.
+        predicted = math.nan if prediction is None else prediction[k]
+        state, force, command = supervise(
+            LIMITS, state, k * T, reading, predicted, 0.7, rate, 10.0, T
+        )
+        modes.append(int(state[safety.MODE]))
+        safe.append(force)
+        commands.append(command)
+    return np.array(modes), np.array(safe), np.array(commands), state
+
+
+def noisy(count: int, level: float = 2.0, seed: int = 0) -> np.ndarray:
+    return level + 0.02 * np.random.default_rng(seed).standard_normal(count)
+
+
+def test_clean_readings_pass_the_command_through():
+    modes, safe, commands, _ = run_supervisor(noisy(500))
+    assert np.all(modes == safety.ENGAGED)
+    np.testing.assert_array_equal(safe, noisy(500))
+    assert np.all(commands == 0.7)
+
+
+def test_a_missing_sample_never_reaches_the_controller_and_the_axis_holds():
+    readings = noisy(200)
+    readings[100:110] = math.nan
+    modes, safe, commands, state = run_supervisor(readings)
+    assert np.all(np.isfinite(safe))
+    assert modes[100] == safety.HOLD and commands[100] == 0.0  # hold: the speed loop to rest
+    # Back to the controller 50 ms after the last bad sample.
+    assert modes[109 + 50] == safety.ENGAGED and modes[109 + 49] == safety.HOLD
+    assert state[safety.FAULT] == safety.MISSING
+
+
+@pytest.mark.parametrize(
+    ("edit", "fault"),
+    [
+        (lambda r: r.__setitem__(slice(100, 102), r[100:102] + 4.0), safety.RATE),
+        (lambda r: r.__setitem__(slice(100, 160), r[99]), safety.STALE),
+    ],
+    ids=["spike", "stuck"],
+)
+def test_spikes_and_stale_readings_are_detected(edit, fault):
+    readings = noisy(300)
+    edit(readings)
+    modes, safe, _, state = run_supervisor(readings)
+    assert safety.HOLD in modes and state[safety.FAULT] == fault
+    assert np.max(safe) < 2.2  # the spike is not passed on
+    assert modes[-1] == safety.ENGAGED
+
+
+def test_an_innovation_beyond_the_limit_is_a_fault_only_while_engaged():
+    readings = noisy(100)
+    prediction = readings.copy()
+    prediction[50] -= 1.5
+    modes, *_ = run_supervisor(readings, prediction=prediction)
+    assert modes[50] == safety.HOLD
+    # Retracting (still in contact), the controller is not in charge: no innovation fault.
+    modes, *_ = run_supervisor(readings, prediction=prediction, start_mode=safety.RETRACT)
+    assert np.all(modes == safety.RETRACT)
+
+
+def test_a_force_heading_over_the_limit_retracts_before_it_gets_there():
+    ramp = 2.0 + np.arange(100) * 0.05  # 50 N/s: reaches 5 N after 60 ms
+    modes, _, commands, _ = run_supervisor(ramp)
+    first = int(np.argmax(modes == safety.RETRACT))
+    # Projected 10 ms ahead, three samples in a row: retract 9 ms before 5 N is read.
+    assert 0 < first < 60 - 5 and ramp[first] < LIMITS.force_limit
+    assert commands[first] < 0.0  # retracting: the speed loop pulls the tool out
+
+
+def test_retract_then_reapproach_then_engage_at_contact():
+    # Over the limit, then off the tissue (the force falling within 10 ms), then back.
+    falling = np.linspace(6.0, 0.0, 10)
+    readings = np.concatenate([np.full(5, 6.0), falling, noisy(300, 0.0), np.linspace(0, 0.5, 100)])
+    modes, _, commands, _ = run_supervisor(readings)
+    assert modes[4] == safety.RETRACT
+    approach = np.flatnonzero(modes == safety.REAPPROACH)
+    # Off the tissue for the clearance time (and faults clear) before approaching.
+    assert approach.size and approach[0] >= 14 + 100  # off the tissue from sample 14
+    assert np.all(commands[approach] > 0.0)  # moving in
+    engaged = int(np.flatnonzero(modes == safety.ENGAGED)[-1])
+    assert readings[np.flatnonzero(modes[305:] == safety.ENGAGED)[0] + 305] >= 0.2
+    assert modes[engaged] == safety.ENGAGED
+
+
+def test_a_lost_contact_re_approaches():
+    readings = np.concatenate([noisy(50), np.linspace(2.0, 0.0, 10), noisy(100, 0.0)])
+    modes, *_ = run_supervisor(readings)
+    assert np.all(modes[:60] == safety.ENGAGED)
+    # Below the contact force from about sample 59 on, for 20 ms.
+    assert modes[59 + 21] == safety.REAPPROACH
+
+
+def test_the_supervisor_makes_the_first_contact_itself():
+    assert LIMITS.initial_state()[safety.MODE] == safety.REAPPROACH
+
+
+def test_fault_specs_parse_with_defaults_and_refuse_what_is_wrong():
+    fault = parse_fault("spike:start=3,magnitude=2.5")
+    assert fault.kind == "spike" and fault.start == 3.0 and fault.parameters["magnitude"] == 2.5
+    assert fault.parameters["duration"] == FAULT_KINDS["spike"]["duration"]
+    assert fault.active(3.001) and not fault.active(2.9)
+    for text, message in (
+        ("lightning", "one of spike"),
+        ("spike:size=2", "one of its parameters"),
+        ("spike:magnitude=abc", "a number"),
+        ("nan:duration=0", "duration"),
+        ("stiffness-jump:factor=100", r"in \[0.05, 20\]"),
+        ("spike:start", "NAME"),
+    ):
+        with pytest.raises(InvalidParameterError, match=message):
+            parse_fault(text)
+    assert FaultSpec("nan").describe()["kind"] == "nan"
+
+
+def faulted(experiment: str, controller: str, fault: str, *, supervisor: bool = True):
+    scenario = apply_controller(preset(experiment), controller)
+    scenario.duration = 10.0
+    scenario.safety.enabled = supervisor
+    scenario.faults = [fault]
+    run = simulate(scenario)
+    return run, compute_metrics(run, None)
+
+
+@pytest.mark.parametrize("fault", ["nan:start=6", "spike:start=6", "dropout:start=6"])
+def test_sensor_faults_on_the_heart_are_contained(fault):
+    run, metrics = faulted("heart", "aob_periodic", fault)
+    times, force = run.signal("contact_force")
+    assert metrics["nan_free"] and metrics["safety_limit_violations"] == 0
+    detected = [event for event in metrics["faults_detected"] if event["time"] >= 6.0]
+    assert detected and detected[0]["mode"] == "hold" and detected[0]["time"] < 6.03
+    # Engaged again within a quarter of a second, the force within 0.5 N of its course.
+    assert detected[-1]["mode"] == "engaged" and detected[-1]["time"] < 6.25
+    late = force[times > 6.0]
+    assert late.min() > 1.0 and late.max() < 3.0
+
+
+def test_without_the_supervisor_a_nan_stops_the_simulation_as_before():
+    from drake_aob.errors import InvalidSignalError
+
+    with pytest.raises(InvalidSignalError, match="measured_force=nan"):
+        faulted("breathing", "aob", "nan:start=6", supervisor=False)
+
+
+def test_a_lost_contact_is_regained_without_an_impact_spike():
+    run, metrics = faulted("breathing", "aob", "contact-loss:start=6,depth=0.008")
+    times, force = run.signal("contact_force")
+    modes = [event["mode"] for event in metrics["faults_detected"] if event["time"] > 6.0]
+    assert "reapproach" in modes and modes[-1] == "engaged"
+    # The surface coming back at up to 60 mm/s is the only push: the force stays under 3.2 N.
+    assert force[times > 6.0].max() < 3.2 and metrics["safety_limit_violations"] == 0
+
+
+def test_anti_windup_keeps_the_active_state_from_winding_up_while_the_command_saturates(
+    monkeypatch,
+):
+    # A 0.1 m/s^2 axis limit saturates the approach of the static step: the AOB predicting with
+    # its own command winds its active state up; predicting with the applied one, it does not.
+    import drake_aob.scenarios.builder as builder
+
+    def run(anti_windup: bool) -> tuple[float, float]:
+        scenario = preset("static")
+        scenario.duration, scenario.metrics_start = 2.0, 1.0
+        scenario.estimator.enabled = False
+        scenario.arm.command_limit = 0.1
+        with monkeypatch.context() as patch:
+            if not anti_windup:
+                original = builder.AobForceController
+                patch.setattr(
+                    builder,
+                    "AobForceController",
+                    lambda design, redesign, retune, **_: original(design, redesign, retune),
+                )
+            result = simulate(scenario)
+        _, active = result.signal("active_state")
+        _, force = result.signal("contact_force")
+        return float(np.max(np.abs(active))), float(force.max())
+
+    wound, kept = run(False), run(True)
+    assert wound[0] > 10.0 * kept[0]
+    assert kept[1] < 2.1 < wound[1]  # and the overshoot it causes is gone
