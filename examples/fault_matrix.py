@@ -3,10 +3,12 @@
     python examples/fault_matrix.py [--workers 2] [--json FILE]
 
 Each cell is a 10 s run of the experiment's preset with the safety supervisor on (force limit
-5 N) and one fault at t = 6 s at its default parameters (drake_aob.faults). Prints the matrix as
-a markdown table: NaN-free, the maximum true contact force after the fault, the samples above
-the limit, when the supervisor first reacted and to what, and when it handed back to the
-controller. --json writes the cells as well (refusing to overwrite a file).
+5 N) and one fault at t = 6 s at its default parameters (drake_aob.faults), beside the same run
+without a fault ("none"). Prints the matrix as markdown, first compactly (one row per fault: the
+maximum true contact force after the fault, the time above the limit if any, the detection
+time), then one row per cell (NaN-free, the samples above the limit, when the supervisor first
+reacted and to what, when it handed back to the controller). --json writes the cells as well
+(refusing to overwrite a file).
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ import json
 import sys
 from pathlib import Path
 
-from drake_aob.studies.fault_matrix import as_json, fault_matrix, markdown_table
+from drake_aob.studies.fault_matrix import as_json, compact_table, fault_matrix, markdown_table
 
 
 def main() -> None:
@@ -31,6 +33,8 @@ def main() -> None:
         print(f"  {cell.experiment} {cell.controller} {cell.fault}", file=sys.stderr)
 
     cells = fault_matrix(workers=arguments.workers, progress=report)
+    print(compact_table(cells))
+    print()
     print(markdown_table(cells))
     if arguments.json is not None:
         arguments.json.write_text(json.dumps(as_json(cells), indent=2) + "\n")

@@ -306,6 +306,9 @@ def known_rate_sources(scenario: Scenario, motion: SurfaceMotion) -> KnownRates:
     columns. Nothing is ever taken from the synthetic heart's defaults for another motion.
     """
     periodic = scenario.controller.periodic
+    while isinstance(motion, SurfaceJump):
+        # An injected contact loss does not change the motion's rates.
+        motion = motion.motion
     rhythm = motion.rhythm()
     respiration: float | tuple[np.ndarray, np.ndarray] | None = None
     heart: float | Rhythm | None = None

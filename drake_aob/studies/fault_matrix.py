@@ -41,7 +41,7 @@ class Cell:
 
     Attributes:
         experiment, controller, fault: what ran (the fault a kind, at its default parameters
-            but ``start``).
+            but ``start``, or "none").
         nan_free: no signal but the raw reading was ever non-finite.
         max_force_N: maximum true contact force after the fault started, N.
         violations: samples of the true contact force above the limit.
@@ -71,7 +71,7 @@ def cell_scenario(
     scenario.duration = duration
     scenario.metrics_start = min(scenario.metrics_start, 0.5 * start)
     scenario.safety.enabled = True
-    scenario.faults = [f"{fault}:start={start:g}"]
+    scenario.faults = [] if fault == "none" else [f"{fault}:start={start:g}"]
     return scenario
 
 
@@ -101,7 +101,7 @@ def _run(job: tuple[str, str, str, str, float]) -> Cell:
 def fault_matrix(
     experiments: Sequence[str] = ("breathing", "heart"),
     controllers: Sequence[str] = ("aob", "aob_periodic"),
-    faults: Sequence[str] = tuple(FAULT_KINDS),
+    faults: Sequence[str] = ("none", *FAULT_KINDS),
     *,
     start: float = 6.0,
     duration: float = 10.0,
@@ -109,6 +109,9 @@ def fault_matrix(
     progress: Callable[[Cell], None] | None = None,
 ) -> list[Cell]:
     """Run every cell (the heart-only faults on the heart only), in the order given.
+
+    A fault is a kind of :data:`drake_aob.faults.FAULT_KINDS`, or "none" (the reference: the
+    same run without a fault).
 
     ``progress`` is called with each finished cell.
     """
@@ -149,6 +152,34 @@ def markdown_table(cells: Sequence[Cell], force_limit: float = 5.0) -> str:
             f"{'yes' if cell.nan_free else 'NO'} | {cell.max_force_N:.2f} | {cell.violations} | "
             f"{ms(cell.detection_s)} | {cell.detected_as or '-'} | {ms(cell.reengaged_s)} |"
         )
+    return "\n".join(lines)
+
+
+def compact_table(cells: Sequence[Cell], sample_period: float = 1e-3) -> str:
+    """The matrix as a markdown table, one row per fault and one column per motion and
+    controller: the maximum true force (with the time above the limit, if any) and the
+    detection time; "NaN" marks a cell with a non-finite signal."""
+    columns = list(dict.fromkeys((cell.experiment, cell.controller) for cell in cells))
+    faults = list(dict.fromkeys(cell.fault for cell in cells))
+    by_key = {(cell.experiment, cell.controller, cell.fault): cell for cell in cells}
+    lines = [
+        "| fault | " + " | ".join(f"{e}, {c}" for e, c in columns) + " |",
+        "|---|" + "---|" * len(columns),
+    ]
+    for fault in faults:
+        entries = []
+        for experiment, controller in columns:
+            cell = by_key.get((experiment, controller, fault))
+            if cell is None:
+                entries.append("n/a")
+                continue
+            text = f"{cell.max_force_N:.2f} N"
+            if cell.violations:
+                text += f" ({1e3 * cell.violations * sample_period:.0f} ms over)"
+            if cell.detection_s is not None:
+                text += f", {1e3 * cell.detection_s:.0f} ms"
+            entries.append(text if cell.nan_free else "NaN, " + text)
+        lines.append(f"| {fault} | " + " | ".join(entries) + " |")
     return "\n".join(lines)
 
 
