@@ -602,7 +602,9 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
                     controller.GetOutputPort("force_prediction"),
                     supervisor.GetInputPort("force_prediction"),
                 )
-                connect(supervisor.GetOutputPort("engaged"), controller.GetInputPort("engaged"))
+                connect(
+                    supervisor.GetOutputPort("in_contact"), controller.GetInputPort("in_contact")
+                )
             else:
                 unknown = builder.AddNamedSystem("no_prediction", ConstantVectorSource([math.nan]))
                 connect(unknown.get_output_port(), supervisor.GetInputPort("force_prediction"))

@@ -109,14 +109,16 @@ def AobForceController_(T):
         where it differs from its own, the observer predicts with the applied one, so that the
         active state estimates the real disturbance instead of winding up while the command
         saturates. Where they agree (the linear loop the margins analyse) nothing changes.
-        With ``supervised`` it reads whether a safety supervisor has it engaged; while not, its
-        output tracks the applied control (the random-walk state absorbs the difference), so
-        that it takes over again without a bump.
+        With ``supervised`` it reads whether a safety supervisor keeps it in contact (engaged,
+        or holding through a sensor fault, when it is fed its own prediction and its estimate,
+        the periodic AOB's oscillators included, runs on); while not (retracting or
+        approaching), it rests at the force it reads under the applied control, so that it
+        takes over again without a bump.
 
         Input ports:   measured_force y (N), desired_force r (N),
                        stiffness_estimate beta (N/m; only with a re-design policy),
                        respiration_rate, heart_rate (Hz; only with a re-tune policy),
-                       applied_control (m/s^2; with anti_windup), engaged (1/0; supervised)
+                       applied_control (m/s^2; with anti_windup), in_contact (1/0; supervised)
         Output ports:  control u (m/s^2), state_estimate x_hat (OCF states),
                        active_state H_d d_hat (m/s^2, the input-equivalent disturbance estimate),
                        force_prediction (N, the model's force at the next sample)
@@ -191,7 +193,7 @@ def AobForceController_(T):
             if anti_windup:
                 self._applied_control = self.DeclareVectorInputPort("applied_control", 1)
             if supervised:
-                self._engaged = self.DeclareVectorInputPort("engaged", 1)
+                self._in_contact = self.DeclareVectorInputPort("in_contact", 1)
             state = {self.xd_ticket()}
             self.DeclareVectorOutputPort(
                 "control", 1, self._calc_control, prerequisites_of_calc=state
@@ -247,8 +249,8 @@ def AobForceController_(T):
                 new[: n + 1] = step(state[: n + 1], y, r)
             if self._redesign_every is not None:
                 self._maybe_redesign(context, new, r)
-            if self.supervised and not self._engaged.Eval(context)[0] > 0.5:
-                # Held by the supervisor: at rest at the force it reads under the applied
+            if self.supervised and not self._in_contact.Eval(context)[0] > 0.5:
+                # Moved by the supervisor: at rest at the force it reads under the applied
                 # control, so that it takes over again from a consistent, unwound state.
                 new[:n] = self.design.resting_estimate(y, applied)
                 new[n] = applied

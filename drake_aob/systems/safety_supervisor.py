@@ -5,7 +5,9 @@ from __future__ import annotations
 from pydrake.systems.framework import LeafSystem
 
 from drake_aob.design.safety import (
+    ENGAGED,
     FAULT,
+    HOLD,
     MODE,
     SafetyLimits,
     axis_command,
@@ -25,7 +27,8 @@ class SafetySupervisor(LeafSystem):
     Input ports:   measured_force (N, the raw reading), command (m/s^2, the controller's,
                    feed-forward included), force_prediction (N, the controller's one-step
                    prediction; NaN if it has none), tool_tip_state [p; v] (m, m/s)
-    Output ports:  safe_force (N), applied_command (m/s^2), engaged (1/0),
+    Output ports:  safe_force (N), applied_command (m/s^2), in_contact (1/0: engaged or
+                   holding, the controller's model still describes the contact),
                    status [mode; last fault] (codes of drake_aob.design.safety)
     State:         one discrete group (drake_aob.design.safety's layout), updated every
                    ``sample_period``
@@ -62,7 +65,9 @@ class SafetySupervisor(LeafSystem):
             self._calc_applied_command,
             prerequisites_of_calc=state | {self._command.ticket(), self._tool.ticket()},
         )
-        self.DeclareVectorOutputPort("engaged", 1, self._calc_engaged, prerequisites_of_calc=state)
+        self.DeclareVectorOutputPort(
+            "in_contact", 1, self._calc_in_contact, prerequisites_of_calc=state
+        )
         self.DeclareVectorOutputPort("status", 2, self._calc_status, prerequisites_of_calc=state)
 
     def _step(self, context):
@@ -105,8 +110,9 @@ class SafetySupervisor(LeafSystem):
             ),
         )
 
-    def _calc_engaged(self, context, output):
-        output.SetAtIndex(0, float(context.get_discrete_state_vector().GetAtIndex(MODE) == 0))
+    def _calc_in_contact(self, context, output):
+        mode = int(context.get_discrete_state_vector().GetAtIndex(MODE))
+        output.SetAtIndex(0, float(mode in (ENGAGED, HOLD)))
 
     def _calc_status(self, context, output):
         state = context.get_discrete_state_vector()

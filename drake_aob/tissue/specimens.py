@@ -150,3 +150,23 @@ SPECIMENS: dict[str, Specimen] = {
         "beef in vitro, Section 5.2 parameters, 8 mm step (Fig. 3b)",
     ),
 }
+
+
+#: The protocol of :func:`equivalent_model`: one noise-free 7 mm ramp-and-hold.
+EQUIVALENCE_PROTOCOL = RelaxationProtocol(
+    step_depth=0.007, force_noise_std=0.0, stiffness_spread=0.0
+)
+
+
+def equivalent_model(
+    model: TissueModel, family: str, protocol: RelaxationProtocol = EQUIVALENCE_PROTOCOL
+) -> TissueModel:
+    """The model of ``family`` (a name of :data:`drake_aob.tissue.models.MODELS`) fitted to a
+    noise-free relaxation test of ``model``: the same tissue as another family sees it (its
+    relaxation as close as the family can get), for simulations across model families."""
+    from drake_aob.tissue.identification import identify
+
+    if family == model.name:
+        return model
+    tests, _ = generate_relaxation_tests(model, protocol, 1, seed=0, source_prefix=model.name)
+    return identify(tests[0], family).model

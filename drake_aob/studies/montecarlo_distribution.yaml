@@ -1,0 +1,38 @@
+# The default Monte Carlo distribution of `drake-aob montecarlo` (drake_aob.studies.montecarlo).
+#
+# Each run draws one value of every entry below. A continuous entry is
+#   {uniform: [low, high]} or {log_uniform: [low, high]} (both bounds > 0),
+# or a plain number (fixed); a discrete entry maps each choice to its weight (the weights are
+# normalised), or is one plain name (fixed).
+
+# Simulated time of each run and where its errors start, s.
+duration: 10.0
+metrics_start: 4.0
+
+# The simulated tissue against the design's (the controller keeps its design): factors on the
+# design tissue's Kelvin-Boltzmann alpha (damping), beta (stiffness) and gamma (relaxation time
+# constant) ...
+alpha_factor: {log_uniform: [0.5, 2.0]}
+beta_factor: {log_uniform: [0.5, 2.0]}
+gamma_factor: {log_uniform: [0.5, 2.0]}
+# ... and its model family: a Hunt-Crossley or fractional tissue is the one of that family
+# fitted to a relaxation test of the KB tissue drawn above (drake_aob.tissue.specimens).
+tissue_family: {kelvin_boltzmann: 0.6, hunt_crossley: 0.2, fractional: 0.2}
+
+# Force-sensor noise, N (standard deviation).
+noise_std: {uniform: [0.0, 0.04]}
+
+# Surface motion: the paper's breathing and synthetic heart, or the realistic heart generator
+# (beat-to-beat variability, drawn from the run's seed); the heart rate is the preset's times a
+# factor.
+motion: {breathing: 0.4, heart: 0.3, realistic_heart: 0.3}
+heart_rate_factor: {uniform: [0.8, 1.25]}
+
+# The controller, by name (drake-aob simulate --controller), with its design.
+controller: aob
+
+# A run succeeds when its loop is stable, it never exceeds max_force_N and it compensates at
+# least min_compensation of the motion (p2p compensation ratio).
+success:
+  max_force_N: 5.0
+  min_compensation: 0.5
