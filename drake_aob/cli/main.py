@@ -23,6 +23,7 @@ COMMANDS = {
     "simulate": ("simulate", "run a closed-loop experiment in Drake"),
     "compare": ("compare", "run controllers side by side on one experiment"),
     "tune": ("tune", "tune a controller for an experiment's motion, keeping its margins"),
+    "montecarlo": ("montecarlo", "Monte Carlo robustness over tissue, noise and motion, on Dask"),
     "diagram": ("diagram", "print (and render) the Drake diagram"),
     "crosscheck": ("crosscheck", "Drake linearisation versus the analytic loop margins"),
 }

@@ -1,0 +1,530 @@
+"""Monte Carlo robustness: the loop over a spread of tissue, model family, noise and motion.
+
+A :class:`Distribution` (the YAML file ``montecarlo_distribution.yaml`` beside this module is the
+default, and documents the format) says how each run draws the simulated tissue (factors on the
+design tissue's KB parameters, and its model family), the sensor noise, the surface motion with
+its heart rate, and the controller. :func:`draw_runs` draws every run's values from the run's
+own seed (``numpy.random.SeedSequence([seed, index])``), so that a run is the same whatever
+else runs and wherever; :func:`run_scenario` turns a base scenario and a drawn run into the
+scenario to simulate. :func:`run_task` simulates it beside its uncontrolled reference and
+measures it; :func:`run_on_dask` runs the tasks on Dask (a ``LocalCluster`` of single-threaded
+worker processes, or an existing scheduler), each worker building its own Diagram from the
+scenario's YAML text (nothing of pydrake is pickled); :func:`summarize` gives the success rate
+and the compensation statistics with bootstrap confidence intervals.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import uuid
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from drake_aob.errors import InvalidDataError, InvalidParameterError
+
+DEFAULT_DISTRIBUTION = Path(__file__).with_name("montecarlo_distribution.yaml")
+#: The motions a run can draw.
+MOTIONS = ("breathing", "heart", "realistic_heart")
+#: The tissue families a run can draw (fitted to the drawn KB tissue when not KB).
+FAMILIES = ("kelvin_boltzmann", "hunt_crossley", "fractional")
+CONTINUOUS = ("alpha_factor", "beta_factor", "gamma_factor", "noise_std", "heart_rate_factor")
+DISCRETE = ("tissue_family", "motion", "controller")
+#: Allowed ranges of the continuous entries (inclusive).
+RANGES = {
+    "alpha_factor": (0.01, 100.0),
+    "beta_factor": (0.01, 100.0),
+    "gamma_factor": (0.01, 100.0),
+    "noise_std": (0.0, 1.0),
+    "heart_rate_factor": (0.2, 5.0),
+}
+
+
+@dataclass(frozen=True)
+class Uniform:
+    """Uniform between ``low`` and ``high`` (``log``: uniform in the logarithm)."""
+
+    low: float
+    high: float
+    log: bool = False
+
+    def draw(self, rng: np.random.Generator) -> float:
+        if self.log:
+            return float(math.exp(rng.uniform(math.log(self.low), math.log(self.high))))
+        return float(rng.uniform(self.low, self.high))
+
+
+@dataclass(frozen=True)
+class Choice:
+    """One of ``options`` with the (normalised) ``weights``."""
+
+    options: tuple[str, ...]
+    weights: tuple[float, ...]
+
+    def draw(self, rng: np.random.Generator) -> str:
+        probabilities = np.array(self.weights) / sum(self.weights)
+        return self.options[int(rng.choice(len(self.options), p=probabilities))]
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """What each run draws (see ``montecarlo_distribution.yaml``) and what counts as success."""
+
+    duration: float
+    metrics_start: float
+    alpha_factor: Uniform
+    beta_factor: Uniform
+    gamma_factor: Uniform
+    tissue_family: Choice
+    noise_std: Uniform
+    motion: Choice
+    heart_rate_factor: Uniform
+    controller: Choice
+    max_force_N: float
+    min_compensation: float
+
+
+def _continuous(name: str, value: Any) -> Uniform:
+    low_bound, high_bound = RANGES[name]
+    where = f"distribution {name}"
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        bounds, log = [float(value), float(value)], False
+    elif (
+        isinstance(value, dict)
+        and len(value) == 1
+        and next(iter(value))
+        in (
+            "uniform",
+            "log_uniform",
+        )
+    ):
+        kind, bounds = next(iter(value.items()))
+        log = kind == "log_uniform"
+        if not (
+            isinstance(bounds, list)
+            and len(bounds) == 2
+            and all(isinstance(b, int | float) and not isinstance(b, bool) for b in bounds)
+        ):
+            raise InvalidParameterError(where, value, "{KIND: [low, high]} with two numbers")
+    else:
+        raise InvalidParameterError(
+            where, value, "a number, {uniform: [low, high]} or {log_uniform: [low, high]}"
+        )
+    low, high = float(bounds[0]), float(bounds[1])
+    if not (math.isfinite(low) and math.isfinite(high) and low <= high):
+        raise InvalidParameterError(where, value, "finite bounds with low <= high")
+    if low < low_bound or high > high_bound or (log and low <= 0.0):
+        raise InvalidParameterError(
+            where, value, f"within [{low_bound:g}, {high_bound:g}] (and > 0 for log_uniform)"
+        )
+    return Uniform(low, high, log)
+
+
+def _discrete(name: str, value: Any, allowed: Sequence[str]) -> Choice:
+    where = f"distribution {name}"
+    if isinstance(value, str):
+        value = {value: 1.0}
+    if not isinstance(value, dict) or not value:
+        raise InvalidParameterError(where, value, f"a name or a {{name: weight}} map of {allowed}")
+    unknown = [option for option in value if option not in allowed]
+    if unknown:
+        raise InvalidParameterError(where, unknown[0], f"one of {', '.join(allowed)}")
+    weights = list(value.values())
+    if (
+        not all(
+            isinstance(w, int | float) and not isinstance(w, bool) and math.isfinite(w) and w >= 0
+            for w in weights
+        )
+        or sum(weights) <= 0
+    ):
+        raise InvalidParameterError(where, value, "weights >= 0 with a positive sum")
+    return Choice(tuple(value), tuple(float(w) for w in weights))
+
+
+def parse_distribution(document: Any, source: str = "<distribution>") -> Distribution:
+    """A :class:`Distribution` from a parsed YAML document; every field checked, by name."""
+    from drake_aob.scenarios.controllers import CONTROLLERS
+
+    if not isinstance(document, dict):
+        raise InvalidDataError(source, "a distribution is a mapping of the fields documented")
+    known = {f.name for f in fields(Distribution)} - {"max_force_N", "min_compensation"}
+    unknown = sorted(set(document) - known - {"success"})
+    if unknown:
+        raise InvalidParameterError(
+            f"distribution {unknown[0]}", document[unknown[0]], f"one of {', '.join(sorted(known))}"
+        )
+    defaults = load_default_document()
+    merged = {**defaults, **document}
+    success = {**defaults["success"], **(document.get("success") or {})}
+    if set(success) - {"max_force_N", "min_compensation"}:
+        raise InvalidParameterError(
+            "distribution success", sorted(success), "keys max_force_N and min_compensation"
+        )
+
+    def number(name: str, value: Any, low: float, high: float) -> float:
+        if (
+            not isinstance(value, int | float)
+            or isinstance(value, bool)
+            or not math.isfinite(value)
+            or not low <= value <= high
+        ):
+            raise InvalidParameterError(f"distribution {name}", value, f"in [{low:g}, {high:g}]")
+        return float(value)
+
+    duration = number("duration", merged["duration"], 0.5, 3600.0)
+    metrics_start = number("metrics_start", merged["metrics_start"], 0.0, 3600.0)
+    if metrics_start >= duration:
+        raise InvalidParameterError(
+            "distribution metrics_start", metrics_start, f"< the duration, {duration:g} s"
+        )
+    return Distribution(
+        duration=duration,
+        metrics_start=metrics_start,
+        **{name: _continuous(name, merged[name]) for name in CONTINUOUS},
+        tissue_family=_discrete("tissue_family", merged["tissue_family"], FAMILIES),
+        motion=_discrete("motion", merged["motion"], MOTIONS),
+        controller=_discrete("controller", merged["controller"], tuple(CONTROLLERS)),
+        max_force_N=number("success.max_force_N", success["max_force_N"], 0.1, 100.0),
+        min_compensation=number(
+            "success.min_compensation", success["min_compensation"], -100.0, 1.0
+        ),
+    )
+
+
+def _read_yaml(path: Path) -> Any:
+    import yaml
+
+    try:
+        return yaml.safe_load(path.read_text())
+    except OSError as error:
+        raise InvalidDataError(str(path), f"cannot be read ({error.strerror})") from None
+    except (yaml.YAMLError, UnicodeDecodeError) as error:
+        problem = " ".join(str(error).split())
+        raise InvalidDataError(str(path), f"is not valid YAML: {problem}") from None
+
+
+def load_default_document() -> dict[str, Any]:
+    """The default distribution, as parsed YAML."""
+    return _read_yaml(DEFAULT_DISTRIBUTION)
+
+
+def load_distribution(path: Path | None = None) -> Distribution:
+    """The distribution of a YAML file (its fields override the defaults), or the default."""
+    if path is None:
+        return parse_distribution(load_default_document(), str(DEFAULT_DISTRIBUTION))
+    return parse_distribution(_read_yaml(path), str(path))
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """What one run drew (see :class:`Distribution`), and its seed."""
+
+    index: int
+    seed: int
+    alpha_factor: float
+    beta_factor: float
+    gamma_factor: float
+    tissue_family: str
+    noise_std: float
+    motion: str
+    heart_rate_factor: float
+    controller: str
+
+
+def draw_runs(distribution: Distribution, runs: int, seed: int) -> list[RunSpec]:
+    """``runs`` draws, each from its own seed sequence ``[seed, index]``."""
+    if runs < 1:
+        raise InvalidParameterError("runs", runs, ">= 1")
+    specs = []
+    for index in range(runs):
+        sequence = np.random.SeedSequence([seed, index])
+        rng = np.random.default_rng(sequence)
+        values = {name: getattr(distribution, name).draw(rng) for name in CONTINUOUS}
+        choices = {name: getattr(distribution, name).draw(rng) for name in DISCRETE}
+        run_seed = int(sequence.generate_state(1)[0])
+        specs.append(RunSpec(index=index, seed=run_seed, **values, **choices))
+    return specs
+
+
+def run_scenario(base, distribution: Distribution, spec: RunSpec):
+    """The scenario of one run: ``base`` (a :class:`~drake_aob.scenarios.scenario.Scenario`)
+    with the run's motion, tissue, noise, controller, seed and length."""
+    from drake_aob.scenarios.controllers import apply_controller
+    from drake_aob.scenarios.scenario import preset
+    from drake_aob.tissue.models import KelvinBoltzmann
+    from drake_aob.tissue.specimens import equivalent_model
+
+    scenario = copy.deepcopy(base)
+    scenario.name = f"montecarlo-{spec.index}"
+    scenario.duration, scenario.metrics_start = distribution.duration, distribution.metrics_start
+    scenario.seed = spec.seed
+    scenario.sensor.noise_std = spec.noise_std
+    motion = preset("breathing" if spec.motion == "breathing" else "heart").motion
+    if spec.motion == "realistic_heart":
+        motion.kind = "realistic_heart"
+    motion.heart_rate *= spec.heart_rate_factor
+    scenario.motion = motion
+    apply_controller(scenario, spec.controller)
+    design = scenario.controller.design_tissue
+    drawn = KelvinBoltzmann(
+        alpha=design["alpha"] * spec.alpha_factor,
+        beta=design["beta"] * spec.beta_factor,
+        gamma=design["gamma"] * spec.gamma_factor,
+    )
+    tissue = equivalent_model(drawn, spec.tissue_family)
+    scenario.tissue.model = tissue.name
+    scenario.tissue.parameters = {key: float(value) for key, value in tissue.parameters().items()}
+    return scenario, drawn
+
+
+def loop_stability(scenario, drawn) -> dict[str, Any]:
+    """Stability and margins of the whole loop on the drawn KB tissue (the one a Hunt-Crossley
+    or fractional tissue was fitted to), from the loop transfer function; None with no
+    controller."""
+    from drake_aob.design.loop_transfer import design_margins
+    from drake_aob.numerics import single_threaded_blas
+    from drake_aob.scenarios.builder import controller_design, feedforward_design
+
+    if scenario.controller.kind == "off":
+        return {"stable": None, "phase_margin_deg": None, "gain_margin": None}
+    design = controller_design(scenario)
+    feedforward = feedforward_design(scenario) if scenario.controller.feedforward.enabled else None
+    with single_threaded_blas():
+        margins = design_margins(design, design.plant.with_tissue(drawn), feedforward)
+
+    def finite(value: float) -> float | None:
+        return float(value) if math.isfinite(value) else None
+
+    return {
+        "stable": bool(margins.stable),
+        "phase_margin_deg": finite(margins.phase_margin_deg),
+        "gain_margin": finite(margins.gain_margin),
+    }
+
+
+#: The measured fields of a run's record, after the drawn ones.
+MEASURED = (
+    "stable",
+    "phase_margin_deg",
+    "gain_margin",
+    "bounded",
+    "max_force_N",
+    "safety_limit_violations",
+    "compensation_ratio",
+    "compensation_ratio_rms",
+    "force_error_rms_N",
+    "success",
+)
+
+
+def run_task(job: tuple[str, dict[str, Any], dict[str, Any]]) -> dict[str, Any]:
+    """One run (a worker's task): ``(base scenario YAML, drawn run, distribution fields)`` ->
+    its record (the drawn values, then :data:`MEASURED`)."""
+    from drake_aob.scenarios.experiment import (
+        SimulationError,
+        compute_metrics,
+        simulate,
+        uncontrolled,
+    )
+    from drake_aob.scenarios.scenario import scenario_from_text
+
+    text, spec_fields, distribution_fields = job
+    spec = RunSpec(**spec_fields)
+    distribution = _distribution_from_fields(distribution_fields)
+    scenario, drawn = run_scenario(scenario_from_text(text), distribution, spec)
+    record: dict[str, Any] = asdict(spec)
+    record.update(loop_stability(scenario, drawn))
+    reference_scenario = uncontrolled(scenario)
+    if spec.tissue_family == "fractional":
+        # A fractional tissue has no rest state under a held tool (its force relaxes for ever):
+        # the reference is the KB tissue it was fitted to.
+        reference_scenario.tissue.model = drawn.name
+        reference_scenario.tissue.parameters = dict(drawn.parameters())
+    try:
+        reference = simulate(reference_scenario)
+        run = simulate(scenario)
+    except SimulationError:
+        record.update(
+            bounded=False,
+            max_force_N=None,
+            safety_limit_violations=None,
+            compensation_ratio=None,
+            compensation_ratio_rms=None,
+            force_error_rms_N=None,
+            success=False,
+        )
+        return record
+    metrics = compute_metrics(run, reference)
+    record.update(
+        bounded=True,
+        max_force_N=metrics["max_force_N"],
+        safety_limit_violations=int(metrics["safety_limit_violations"]),
+        compensation_ratio=metrics["compensation_ratio"],
+        compensation_ratio_rms=metrics["compensation_ratio_rms"],
+        force_error_rms_N=metrics["force_error_rms_N"],
+    )
+    record["success"] = bool(
+        record["stable"] is not False
+        and metrics["max_force_N"] <= distribution.max_force_N
+        and metrics["compensation_ratio"] >= distribution.min_compensation
+    )
+    return record
+
+
+def _distribution_fields(distribution: Distribution) -> dict[str, Any]:
+    return asdict(distribution)
+
+
+def _distribution_from_fields(values: dict[str, Any]) -> Distribution:
+    converted = dict(values)
+    for name in CONTINUOUS:
+        converted[name] = Uniform(**values[name])
+    for name in DISCRETE:
+        choice = values[name]
+        converted[name] = Choice(tuple(choice["options"]), tuple(choice["weights"]))
+    return Distribution(**converted)
+
+
+def make_jobs(
+    base, distribution: Distribution, specs: Sequence[RunSpec]
+) -> list[tuple[str, dict[str, Any], dict[str, Any]]]:
+    """The tasks of :func:`run_task`: plain text and dicts, picklable anywhere."""
+    from drake_aob.scenarios.scenario import dump_scenario
+
+    text, values = dump_scenario(base), _distribution_fields(distribution)
+    return [(text, asdict(spec), values) for spec in specs]
+
+
+def run_on_dask(
+    jobs: Sequence[tuple[str, dict[str, Any], dict[str, Any]]],
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: Callable[[dict[str, Any]], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Every job's record, in the jobs' order, computed on Dask.
+
+    Without ``scheduler`` a ``LocalCluster`` of ``workers`` single-threaded processes (default:
+    the CPU count) runs them and closes after; with it, the scheduler at that address (its
+    workers need drake-aob installed). A task whose worker dies is rescheduled by Dask, and a
+    task that raises is retried twice before its error is raised here.
+    """
+    import logging
+    import os
+
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if scheduler is None:
+        count = max(1, min(workers or os.cpu_count() or 1, len(jobs)))
+        cluster = LocalCluster(
+            n_workers=count,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        )
+        client = Client(cluster)
+    else:
+        try:
+            client = Client(scheduler, timeout=10)
+        except (OSError, TimeoutError, ValueError) as error:
+            raise InvalidParameterError(
+                "--scheduler", scheduler, f"the address of a running Dask scheduler ({error})"
+            ) from None
+    token = uuid.uuid4().hex[:8]
+    records: dict[int, dict[str, Any]] = {}
+    try:
+        futures = [
+            client.submit(
+                run_task, job, key=f"drake-aob-run-{job[1]['index']}-{token}", retries=2, pure=False
+            )
+            for job in jobs
+        ]
+        for future in as_completed(futures):
+            record = future.result()
+            records[record["index"]] = record
+            if progress is not None:
+                progress(record)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return [records[job[1]["index"]] for job in jobs]
+
+
+def _bootstrap_mean(values: np.ndarray, seed: int) -> list[float] | None:
+    """95 % percentile-bootstrap interval of the mean (None for fewer than two values)."""
+    from scipy.stats import bootstrap
+
+    if values.size < 2:
+        return None
+    if np.all(values == values[0]):
+        return [float(values[0])] * 2
+    result = bootstrap(
+        (values,),
+        np.mean,
+        confidence_level=0.95,
+        n_resamples=2000,
+        method="percentile",
+        rng=np.random.default_rng(seed),
+    )
+    return [float(result.confidence_interval.low), float(result.confidence_interval.high)]
+
+
+def summarize(records: Sequence[dict[str, Any]], seed: int = 0) -> dict[str, Any]:
+    """Success rate and compensation statistics, overall and per motion, with 95 % bootstrap
+    confidence intervals of the means."""
+
+    def block(group: Sequence[dict[str, Any]]) -> dict[str, Any]:
+        success = np.array([bool(r["success"]) for r in group], dtype=float)
+        ratios = np.array(
+            [r["compensation_ratio"] for r in group if r["compensation_ratio"] is not None]
+        )
+        forces = [r["max_force_N"] for r in group if r["max_force_N"] is not None]
+        summary: dict[str, Any] = {
+            "runs": len(group),
+            "success_rate": float(success.mean()),
+            "success_rate_ci95": _bootstrap_mean(success, seed),
+            "stable_rate": float(np.mean([r["stable"] is not False for r in group])),
+            "bounded_rate": float(np.mean([bool(r["bounded"]) for r in group])),
+            "max_force_N": max(forces) if forces else None,
+        }
+        if ratios.size:
+            summary.update(
+                compensation_mean=float(ratios.mean()),
+                compensation_mean_ci95=_bootstrap_mean(ratios, seed),
+                compensation_median=float(np.median(ratios)),
+                compensation_p05=float(np.percentile(ratios, 5)),
+                compensation_p95=float(np.percentile(ratios, 95)),
+            )
+        return summary
+
+    overall = block(records)
+    overall["by_motion"] = {
+        motion: block([r for r in records if r["motion"] == motion])
+        for motion in MOTIONS
+        if any(r["motion"] == motion for r in records)
+    }
+    return overall
+
+
+def write_records(records: Sequence[dict[str, Any]], path: Path) -> None:
+    """The records as CSV (``.csv``) or Parquet (``.parquet``), one row per run."""
+    if path.suffix == ".parquet":
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        pq.write_table(pa.Table.from_pylist(list(records)), path)
+        return
+    import csv
+
+    with path.open("w", newline="") as stream:
+        writer = csv.DictWriter(stream, fieldnames=list(records[0]))
+        writer.writeheader()
+        for record in records:
+            writer.writerow({k: "" if v is None else v for k, v in record.items()})

@@ -1,0 +1,200 @@
+"""Monte Carlo robustness on Dask (drake_aob.studies.montecarlo, drake-aob montecarlo)."""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from drake_aob.errors import InvalidParameterError
+from drake_aob.scenarios.scenario import preset
+from drake_aob.studies import montecarlo
+from drake_aob.tissue.models import HuntCrossley
+
+
+def short(distribution: montecarlo.Distribution, **changes) -> montecarlo.Distribution:
+    return dataclasses.replace(distribution, duration=1.5, metrics_start=0.5, **changes)
+
+
+def test_the_default_distribution_is_the_shipped_file_and_overrides_replace_fields(tmp_path):
+    default = montecarlo.load_distribution()
+    assert default.beta_factor == montecarlo.Uniform(0.5, 2.0, log=True)
+    assert default.motion.options == ("breathing", "heart", "realistic_heart")
+    override = tmp_path / "d.yaml"
+    override.write_text("beta_factor: 1.5\nmotion: heart\nsuccess: {max_force_N: 4}\n")
+    loaded = montecarlo.load_distribution(override)
+    assert loaded.beta_factor == montecarlo.Uniform(1.5, 1.5)
+    assert loaded.motion == montecarlo.Choice(("heart",), (1.0,))
+    assert loaded.max_force_N == 4.0 and loaded.min_compensation == default.min_compensation
+    assert loaded.alpha_factor == default.alpha_factor
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("betta_factor: 2", "distribution betta_factor"),
+        ("beta_factor: {log_uniform: [0, 2]}", "> 0 for log_uniform"),
+        ("beta_factor: {uniform: [3, 2]}", "low <= high"),
+        ("beta_factor: {normal: [1, 2]}", "log_uniform: \\[low, high\\]"),
+        ("noise_std: {uniform: [0, 5]}", r"within \[0, 1\]"),
+        ("motion: {breathing: -1}", "weights >= 0"),
+        ("motion: walking", "one of breathing"),
+        ("tissue_family: {maxwell: 1}", "one of kelvin_boltzmann"),
+        ("controller: lqr", "distribution controller"),
+        ("duration: 2\nmetrics_start: 3", "< the duration"),
+        ("success: {max_force: 3}", "distribution success"),
+        ("[1, 2]", "a mapping"),
+    ],
+)
+def test_a_bad_distribution_is_refused_by_field(tmp_path, text, message):
+    path = tmp_path / "bad.yaml"
+    path.write_text(text + "\n")
+    with pytest.raises(ValueError, match=message):
+        montecarlo.load_distribution(path)
+
+
+def test_each_run_draws_from_its_own_seed():
+    distribution = montecarlo.load_distribution()
+    runs = montecarlo.draw_runs(distribution, 20, seed=7)
+    assert montecarlo.draw_runs(distribution, 20, seed=7) == runs
+    # A run is the same however many runs are drawn around it.
+    assert montecarlo.draw_runs(distribution, 5, seed=7) == runs[:5]
+    assert montecarlo.draw_runs(distribution, 20, seed=8) != runs
+    assert len({run.seed for run in runs}) == 20
+    betas = np.array([run.beta_factor for run in runs])
+    assert np.all((betas >= 0.5) & (betas <= 2.0))
+    assert {run.motion for run in runs} <= set(montecarlo.MOTIONS)
+    with pytest.raises(InvalidParameterError, match="runs"):
+        montecarlo.draw_runs(distribution, 0, seed=0)
+
+
+def test_a_run_scenario_carries_what_the_run_drew():
+    distribution = montecarlo.load_distribution()
+    spec = dataclasses.replace(
+        montecarlo.draw_runs(distribution, 1, seed=0)[0],
+        beta_factor=2.0,
+        tissue_family="hunt_crossley",
+        motion="realistic_heart",
+        heart_rate_factor=1.25,
+        noise_std=0.03,
+    )
+    scenario, drawn = montecarlo.run_scenario(preset("breathing"), distribution, spec)
+    assert drawn.beta == pytest.approx(2.0 * 290.0)
+    assert scenario.tissue.model == "hunt_crossley"
+    # The Hunt-Crossley tissue fitted to the drawn KB tissue's relaxation: as stiff at 7 mm.
+    fitted = HuntCrossley.from_parameters(scenario.tissue.parameters)
+    held = 0.007
+    assert fitted.k * held**fitted.n == pytest.approx(drawn.beta * held, rel=0.05)
+    assert scenario.motion.kind == "realistic_heart"
+    assert scenario.motion.heart_rate == pytest.approx(1.25 * preset("heart").motion.heart_rate)
+    assert scenario.sensor.noise_std == 0.03 and scenario.seed == spec.seed
+    assert scenario.duration == distribution.duration
+
+
+def test_results_are_the_same_on_one_worker_and_on_two():
+    distribution = short(montecarlo.load_distribution())
+    specs = montecarlo.draw_runs(distribution, 3, seed=3)
+    jobs = montecarlo.make_jobs(preset("breathing"), distribution, specs)
+    seen = []
+    one = montecarlo.run_on_dask(jobs, workers=1, progress=seen.append)
+    two = montecarlo.run_on_dask(jobs, workers=2)
+    assert one == two
+    assert [record["index"] for record in one] == [0, 1, 2] and len(seen) == 3
+    for record in one:
+        assert set(montecarlo.MEASURED) <= set(record)
+        assert record["bounded"] and record["max_force_N"] > 1.0
+    # And the same as the task run in this process.
+    assert montecarlo.run_task(jobs[1]) == one[1]
+
+
+def test_the_summary_counts_successes_with_bootstrap_intervals():
+    records = [
+        {
+            "motion": "breathing" if index % 2 else "heart",
+            "success": index % 4 != 0,
+            "stable": True,
+            "bounded": True,
+            "max_force_N": 2.0 + 0.01 * index,
+            "compensation_ratio": 0.5 + 0.01 * index,
+        }
+        for index in range(40)
+    ]
+    summary = montecarlo.summarize(records, seed=0)
+    assert summary["runs"] == 40 and summary["success_rate"] == 0.75
+    low, high = summary["success_rate_ci95"]
+    assert low < 0.75 < high and high - low < 0.4
+    low, high = summary["compensation_mean_ci95"]
+    assert low < summary["compensation_mean"] < high
+    assert summary["by_motion"]["heart"]["success_rate"] == 0.5
+    assert summary["by_motion"]["breathing"]["success_rate"] == 1.0
+    assert summary["max_force_N"] == pytest.approx(2.39)
+
+
+def test_records_are_written_as_csv_and_parquet(tmp_path):
+    import pyarrow.parquet as pq
+
+    records = [
+        {"index": 0, "motion": "heart", "compensation_ratio": 0.5, "stable": True},
+        {"index": 1, "motion": "breathing", "compensation_ratio": None, "stable": None},
+    ]
+    montecarlo.write_records(records, tmp_path / "runs.csv")
+    lines = (tmp_path / "runs.csv").read_text().splitlines()
+    assert lines == ["index,motion,compensation_ratio,stable", "0,heart,0.5,True", "1,breathing,,"]
+    montecarlo.write_records(records, tmp_path / "runs.parquet")
+    assert pq.read_table(tmp_path / "runs.parquet").to_pylist() == records
+
+
+def cli(*arguments: str, cwd=None) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "drake_aob.cli.main", "montecarlo", *arguments],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=600,
+    )
+
+
+def test_the_command_line_prints_the_distribution_and_refuses_bad_input(tmp_path):
+    shown = cli("--print-distribution")
+    assert shown.returncode == 0 and "beta_factor: {log_uniform: [0.5, 2.0]}" in shown.stdout
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("noise_std: {uniform: [0, 5]}\n")
+    for arguments, message in (
+        (("--distribution", str(bad)), "distribution noise_std"),
+        (("-o", str(tmp_path / "runs.txt")), "a .csv or .parquet"),
+        (("--runs", "0"), "must be >= 1"),
+        (("--workers", "2", "--scheduler", "tcp://x:1"), "not allowed with"),
+    ):
+        result = cli(*arguments)
+        assert result.returncode == 2, result.stderr
+        assert message in result.stderr and len(result.stderr.strip().splitlines()) == 1
+    existing = tmp_path / "runs.csv"
+    existing.write_text("mine\n")
+    result = cli("-o", str(existing))
+    assert result.returncode == 2 and "--overwrite" in result.stderr
+    assert existing.read_text() == "mine\n"
+
+
+def test_the_command_line_runs_and_writes_every_run(tmp_path):
+    distribution = tmp_path / "d.yaml"
+    distribution.write_text("duration: 1.5\nmetrics_start: 0.5\nmotion: breathing\n")
+    output = tmp_path / "runs.csv"
+    result = cli(
+        "--runs",
+        "2",
+        "--workers",
+        "2",
+        "--distribution",
+        str(distribution),
+        "-o",
+        str(output),
+        "--plot",
+        str(tmp_path / "s.png"),
+    )
+    assert result.returncode == 0, result.stderr
+    assert "Monte Carlo: 2 runs, seed 0" in result.stdout and "breathing" in result.stdout
+    assert len(output.read_text().splitlines()) == 3
+    assert (tmp_path / "s.png").stat().st_size > 10_000
