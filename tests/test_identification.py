@@ -133,3 +133,26 @@ def test_a_non_physical_fit_is_reported_not_returned():
     results = identify_all(RelaxationTest(time, x, force), ["maxwell"])
     assert isinstance(results["maxwell"], IdentificationError)
     assert "maxwell" in str(results["maxwell"])
+
+
+def test_an_equivalent_model_is_the_family_fitted_to_the_tissues_relaxation():
+    from drake_aob.tissue.models import Fractional, HuntCrossley
+    from drake_aob.tissue.specimens import EQUIVALENCE_PROTOCOL, equivalent_model
+
+    damped = KelvinBoltzmann(alpha=34.3, beta=200.0, gamma=0.024)  # relaxes: alpha > beta gamma
+    assert equivalent_model(damped, "kelvin_boltzmann") is damped
+    hunt_crossley = equivalent_model(damped, "hunt_crossley")
+    assert isinstance(hunt_crossley, HuntCrossley) and hunt_crossley.lam > 0.0
+    # The held force of the fitted model is the tissue's relaxed force, within a few percent.
+    held = EQUIVALENCE_PROTOCOL.step_depth
+    assert hunt_crossley.k * held**hunt_crossley.n == pytest.approx(200.0 * held, rel=0.05)
+    assert isinstance(equivalent_model(damped, "fractional"), Fractional)
+    # A tissue whose force creeps up during the hold (alpha = 0.48 beta gamma): the plain fit
+    # asks for negative damping, the non-negative fit has none.
+    creeping = KelvinBoltzmann(alpha=2.8, beta=253.0, gamma=0.023)
+    tests, _ = generate_relaxation_tests(creeping, EQUIVALENCE_PROTOCOL, 1, seed=0)
+    with pytest.raises(InvalidParameterError, match="lambda"):
+        identify(tests[0], "hunt_crossley")
+    fitted = equivalent_model(creeping, "hunt_crossley")
+    assert fitted.lam == 0.0 and fitted.k > 0.0
+    assert fitted.k * held**fitted.n == pytest.approx(253.0 * held, rel=0.05)

@@ -110,12 +110,24 @@ def test_results_are_the_same_on_one_worker_and_on_two():
     assert montecarlo.run_task(jobs[1]) == one[1]
 
 
+def test_a_run_that_cannot_be_simulated_is_recorded_and_counted_not_raised():
+    distribution = dataclasses.replace(
+        montecarlo.load_distribution(), duration=1.0, metrics_start=2.0
+    )
+    spec = montecarlo.draw_runs(distribution, 1, seed=0)[0]
+    record = montecarlo.run_task(montecarlo.make_jobs(preset("breathing"), distribution, [spec])[0])
+    assert "metrics_start" in record["error"] and record["success"] is False
+    assert record["bounded"] is None and record["max_force_N"] is None
+    summary = montecarlo.summarize([record])
+    assert summary["errors"] == 1 and summary["success_rate"] == 0.0
+
+
 def test_the_summary_counts_successes_with_bootstrap_intervals():
     records = [
         {
             "motion": "breathing" if index % 2 else "heart",
             "success": index % 4 != 0,
-            "stable": True,
+            "stable": index != 3,
             "bounded": True,
             "max_force_N": 2.0 + 0.01 * index,
             "compensation_ratio": 0.5 + 0.01 * index,
@@ -131,6 +143,7 @@ def test_the_summary_counts_successes_with_bootstrap_intervals():
     assert summary["by_motion"]["heart"]["success_rate"] == 0.5
     assert summary["by_motion"]["breathing"]["success_rate"] == 1.0
     assert summary["max_force_N"] == pytest.approx(2.39)
+    assert summary["stable_rate"] == pytest.approx(39 / 40) and summary["errors"] == 0
 
 
 def test_records_are_written_as_csv_and_parquet(tmp_path):

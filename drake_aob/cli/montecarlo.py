@@ -89,10 +89,14 @@ def format_summary(summary: dict[str, Any], runs: int, seed: int) -> str:
     block("all", summary)
     for motion, part in summary["by_motion"].items():
         block(motion, part)
+    stable = summary["stable_rate"]
     lines.append(
-        f"  stable (loop transfer function) {summary['stable_rate']:.1%}, simulations bounded "
-        f"{summary['bounded_rate']:.1%}"
+        "  stable (loop transfer function) "
+        + ("-" if stable is None else f"{stable:.1%}")
+        + f", simulations bounded {summary['bounded_rate']:.1%}"
     )
+    if summary["errors"]:
+        lines.append(f"  {summary['errors']} runs could not be simulated (their error is in -o)")
     return "\n".join(lines)
 
 

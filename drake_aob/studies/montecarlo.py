@@ -318,12 +318,19 @@ MEASURED = (
     "compensation_ratio_rms",
     "force_error_rms_N",
     "success",
+    "error",
 )
 
 
 def run_task(job: tuple[str, dict[str, Any], dict[str, Any]]) -> dict[str, Any]:
     """One run (a worker's task): ``(base scenario YAML, drawn run, distribution fields)`` ->
-    its record (the drawn values, then :data:`MEASURED`)."""
+    its record (the drawn values, then :data:`MEASURED`).
+
+    A run that diverges is recorded unbounded, and one whose drawn values cannot be simulated
+    (a :class:`~drake_aob.errors.DrakeAobError`) with its ``error``; both fail, neither stops
+    the other runs.
+    """
+    from drake_aob.errors import DrakeAobError
     from drake_aob.scenarios.experiment import (
         SimulationError,
         compute_metrics,
@@ -335,28 +342,24 @@ def run_task(job: tuple[str, dict[str, Any], dict[str, Any]]) -> dict[str, Any]:
     text, spec_fields, distribution_fields = job
     spec = RunSpec(**spec_fields)
     distribution = _distribution_from_fields(distribution_fields)
-    scenario, drawn = run_scenario(scenario_from_text(text), distribution, spec)
-    record: dict[str, Any] = asdict(spec)
-    record.update(loop_stability(scenario, drawn))
-    reference_scenario = uncontrolled(scenario)
-    if spec.tissue_family == "fractional":
-        # A fractional tissue has no rest state under a held tool (its force relaxes for ever):
-        # the reference is the KB tissue it was fitted to.
-        reference_scenario.tissue.model = drawn.name
-        reference_scenario.tissue.parameters = dict(drawn.parameters())
+    record: dict[str, Any] = {**asdict(spec), **dict.fromkeys(MEASURED)}
+    record["success"] = False
     try:
+        scenario, drawn = run_scenario(scenario_from_text(text), distribution, spec)
+        record.update(loop_stability(scenario, drawn))
+        reference_scenario = uncontrolled(scenario)
+        if spec.tissue_family == "fractional":
+            # A fractional tissue has no rest state under a held tool (its force relaxes for
+            # ever): the reference is the KB tissue it was fitted to.
+            reference_scenario.tissue.model = drawn.name
+            reference_scenario.tissue.parameters = dict(drawn.parameters())
         reference = simulate(reference_scenario)
         run = simulate(scenario)
-    except SimulationError:
-        record.update(
-            bounded=False,
-            max_force_N=None,
-            safety_limit_violations=None,
-            compensation_ratio=None,
-            compensation_ratio_rms=None,
-            force_error_rms_N=None,
-            success=False,
-        )
+    except SimulationError as error:
+        record.update(bounded=False, error=str(error))
+        return record
+    except DrakeAobError as error:
+        record["error"] = str(error)
         return record
     metrics = compute_metrics(run, reference)
     record.update(
@@ -480,6 +483,9 @@ def summarize(records: Sequence[dict[str, Any]], seed: int = 0) -> dict[str, Any
     """Success rate and compensation statistics, overall and per motion, with 95 % bootstrap
     confidence intervals of the means."""
 
+    def stability(group: Sequence[dict[str, Any]]) -> list[bool]:
+        return [bool(r["stable"]) for r in group if r.get("stable") is not None]
+
     def block(group: Sequence[dict[str, Any]]) -> dict[str, Any]:
         success = np.array([bool(r["success"]) for r in group], dtype=float)
         ratios = np.array(
@@ -490,8 +496,9 @@ def summarize(records: Sequence[dict[str, Any]], seed: int = 0) -> dict[str, Any
             "runs": len(group),
             "success_rate": float(success.mean()),
             "success_rate_ci95": _bootstrap_mean(success, seed),
-            "stable_rate": float(np.mean([r["stable"] is not False for r in group])),
+            "stable_rate": float(np.mean(known)) if (known := stability(group)) else None,
             "bounded_rate": float(np.mean([bool(r["bounded"]) for r in group])),
+            "errors": sum(1 for r in group if r.get("error") and r.get("bounded") is None),
             "max_force_N": max(forces) if forces else None,
         }
         if ratios.size:

@@ -163,10 +163,28 @@ def equivalent_model(
 ) -> TissueModel:
     """The model of ``family`` (a name of :data:`drake_aob.tissue.models.MODELS`) fitted to a
     noise-free relaxation test of ``model``: the same tissue as another family sees it (its
-    relaxation as close as the family can get), for simulations across model families."""
-    from drake_aob.tissue.identification import identify
+    relaxation as close as the family can get), for simulations across model families.
+
+    A Hunt-Crossley fit that asks for negative damping (a KB tissue whose force creeps up
+    markedly during the hold, ``alpha`` well below ``beta gamma``) is replaced by the best fit
+    with non-negative coefficients.
+    """
+    from scipy.optimize import nnls
+
+    from drake_aob.tissue.identification import IdentificationError, identify
+    from drake_aob.tissue.models import HuntCrossley
 
     if family == model.name:
         return model
     tests, _ = generate_relaxation_tests(model, protocol, 1, seed=0, source_prefix=model.name)
-    return identify(tests[0], family).model
+    test = tests[0]
+    try:
+        return identify(test, family).model
+    except IdentificationError:
+        if family != HuntCrossley.name:
+            raise
+    n = HuntCrossley.n
+    power = np.clip(test.deformation, 0.0, None) ** n
+    rate = np.gradient(test.deformation, test.time)
+    (k, damping), _ = nnls(np.column_stack([power, power * rate]), test.force)
+    return HuntCrossley(k=float(k), lam=float(damping), n=n)
