@@ -1,13 +1,18 @@
-"""Real-time factor of the full breathing scenario and the Python time per 1 ms tick.
+"""Cost per 1 ms tick of the full breathing scenario, as a ratio to the bare arm's.
 
     python benchmarks/bench_simulation.py [--duration 20] [--repeats 3] [--integrator runge_kutta2]
 
 The scenario is the breathing preset with every part on: the arm (continuous MultibodyPlant), the
 tissue contact, the disturbance, the force sensor, the 1 ms operational-space law and AOB, the
-on-line beta estimator with re-design, and the loggers. Prints the median real-time factor and
-wall time per simulated millisecond over the repeats, then, from one more instrumented run, the
-time spent in each Python callback per tick (inclusive of the callbacks it triggers, so nested
-entries overlap). Issue 4's target is 10x real time on the 2-core CI machine.
+on-line beta estimator with re-design, and the loggers. It runs in both implementations
+(``Scenario.implementation``): ``python``, every part its Python LeafSystem, and ``compiled``,
+the default, where Drake's C++ systems carry the contact, the surface motion and the sensor
+noise. Each repeat times the arm alone (zero torque, same integrator) and both runs back to
+back, so that the ratios hold on any machine (issue 12's target: at most 8x the bare arm). It
+prints the median wall time per tick and ratio over the repeats, whether both implementations
+give the same metrics to 4 digits, then, from one more instrumented run of each, the time spent
+in each Python callback per tick (inclusive of the callbacks it triggers, so nested entries
+overlap).
 """
 
 from __future__ import annotations
@@ -17,10 +22,11 @@ import collections
 import statistics
 import time
 
+from bench_framework_floor import arm_alone
 from pydrake.systems.analysis import SimulatorConfig
 
 from drake_aob.scenarios import experiment
-from drake_aob.scenarios.scenario import preset
+from drake_aob.scenarios.scenario import IMPLEMENTATIONS, preset
 from drake_aob.systems import (
     aob_controller,
     disturbance,
@@ -45,9 +51,14 @@ CALLBACKS = {
 }
 
 
-def scenario(duration: float, integrator: str):
+METRICS = ("compensation_ratio", "force_error_p2p_N", "max_force_N", "beta_estimate_final")
+
+
+def scenario(duration: float, integrator: str, implementation: str = "compiled"):
     result = preset("breathing")
     result.duration = duration
+    result.metrics_start = min(result.metrics_start, duration / 4.0)
+    result.implementation = implementation
     result.estimator.enabled = True
     result.simulator = SimulatorConfig(
         integration_scheme=integrator, max_step_size=1e-3, use_error_control=False
@@ -55,7 +66,9 @@ def scenario(duration: float, integrator: str):
     return result
 
 
-def instrumented_breakdown(duration: float, integrator: str) -> dict[str, float]:
+def instrumented_breakdown(
+    duration: float, integrator: str, implementation: str
+) -> dict[str, float]:
     """Seconds spent in each callback (inclusive), from one wrapped run."""
     spent: collections.Counter = collections.Counter()
     originals = []
@@ -74,7 +87,7 @@ def instrumented_breakdown(duration: float, integrator: str) -> dict[str, float]
             setattr(cls, name, timed)
             originals.append((cls, name, original))
     try:
-        experiment.simulate(scenario(duration, integrator))
+        experiment.simulate(scenario(duration, integrator, implementation))
     finally:
         for cls, name, original in originals:
             setattr(cls, name, original)
@@ -87,27 +100,47 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--integrator", default="runge_kutta2")
     arguments = parser.parse_args()
-    factors, per_tick = [], []
+    ticks = arguments.duration * 1e3
+    arm, per_tick = [], {name: [] for name in IMPLEMENTATIONS}
+    metrics = {}
     for _ in range(arguments.repeats):
-        run = experiment.simulate(scenario(arguments.duration, arguments.integrator))
-        factors.append(run.realtime_factor)
-        per_tick.append(run.wall_time / (arguments.duration * 1e3))
+        arm.append(arm_alone(arguments.integrator, arguments.duration))
+        for name in IMPLEMENTATIONS:
+            run = experiment.simulate(scenario(arguments.duration, arguments.integrator, name))
+            per_tick[name].append(1e6 * run.wall_time / ticks)
+            values = experiment.compute_metrics(run, None)
+            metrics[name] = [values[key] for key in METRICS]
     print(
         f"breathing scenario, {arguments.duration:g} s simulated, {arguments.integrator}, "
-        f"all systems and the beta estimator on:"
+        f"all systems and the beta estimator on, median of {arguments.repeats} repeats:"
+    )
+    print(f"  arm alone (C++ MultibodyPlant)  {statistics.median(arm):7.1f} us per tick")
+    for name in IMPLEMENTATIONS:
+        ratios = [cost / bare for cost, bare in zip(per_tick[name], arm, strict=True)]
+        print(
+            f"  {name:<31} {statistics.median(per_tick[name]):7.1f} us per tick, "
+            f"{statistics.median(ratios):5.1f}x the arm (min {min(ratios):.1f}x, "
+            f"max {max(ratios):.1f}x; target <= 8x), "
+            f"{1e3 / statistics.median(per_tick[name]):.1f}x real time"
+        )
+    same = all(
+        f"{a:.4g}" == f"{b:.4g}"
+        for a, b in zip(metrics["python"], metrics["compiled"], strict=True)
     )
     print(
-        f"  real-time factor: median {statistics.median(factors):.2f}x "
-        f"(min {min(factors):.2f}x, max {max(factors):.2f}x) over {arguments.repeats} runs "
-        "(target >= 10x)"
+        "  metrics "
+        + ", ".join(
+            f"{key} {value:.4g}" for key, value in zip(METRICS, metrics["compiled"], strict=True)
+        )
+        + f": {'identical' if same else 'DIFFERENT'} to 4 digits in both implementations"
     )
-    print(f"  wall time per 1 ms tick: median {1e6 * statistics.median(per_tick):.1f} us")
-    ticks = arguments.duration * 1e3
-    breakdown = instrumented_breakdown(min(arguments.duration, 5.0), arguments.integrator)
-    ticks = min(arguments.duration, 5.0) * 1e3
-    print("  Python callbacks per tick (inclusive; nested calls overlap), instrumented run:")
-    for label, seconds in sorted(breakdown.items(), key=lambda item: -item[1]):
-        print(f"    {label:<52} {1e6 * seconds / ticks:6.1f} us")
+    breakdown_duration = min(arguments.duration, 5.0)
+    for name in IMPLEMENTATIONS:
+        breakdown = instrumented_breakdown(breakdown_duration, arguments.integrator, name)
+        print(f"  Python callbacks per tick, {name} (inclusive; nested calls overlap):")
+        for label, seconds in sorted(breakdown.items(), key=lambda item: -item[1]):
+            if seconds:
+                print(f"    {label:<52} {1e6 * seconds / (breakdown_duration * 1e3):6.1f} us")
 
 
 if __name__ == "__main__":

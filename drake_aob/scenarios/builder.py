@@ -65,9 +65,9 @@ from drake_aob.systems.baseline_controllers import (
     ImpedanceForceController,
     PiForceController,
 )
-from drake_aob.systems.disturbance import DisturbanceSource
+from drake_aob.systems.disturbance import DisturbanceSource, SampledDisturbance
 from drake_aob.systems.faults import FaultySensor
-from drake_aob.systems.force_sensor import ForceSensor
+from drake_aob.systems.force_sensor import ForceSensor, SampledForceSensor
 from drake_aob.systems.motion_feedforward import SurfaceMotionFeedforward
 from drake_aob.systems.operational_space import OperationalSpaceController
 from drake_aob.systems.rates import (
@@ -78,6 +78,10 @@ from drake_aob.systems.rates import (
 )
 from drake_aob.systems.safety_supervisor import SafetySupervisor
 from drake_aob.systems.stiffness_estimator import StiffnessEstimatorSystem
+from drake_aob.systems.symbolic_tissue_contact import (
+    SymbolicTissueContact,
+    supports_symbolic_contact,
+)
 from drake_aob.systems.tissue_contact import TissueContactForce
 from drake_aob.tissue.contact import static_deformation
 from drake_aob.tissue.models import KelvinBoltzmann, TissueModel, model_class
@@ -422,6 +426,11 @@ class ClosedLoop:
         )
 
 
+#: Longest run whose surface motion and sensor noise are precomputed for Drake's C++ sources
+#: (about 1.1 kB per sample: 66 MB for a minute at 1 kHz), s; longer runs use the Python ones.
+SAMPLED_SOURCES_MAX_DURATION = 60.0
+
+
 def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
     """Build the scenario's closed loop (see the module docstring)."""
     validate_scenario(scenario)
@@ -472,16 +481,25 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
                     scale *= jump.parameters["factor"]
             return scale
 
-    systems["tissue"] = tissue = builder.AddNamedSystem(
-        "tissue_contact", TissueContactForce(arm, tissue_model, stiffness_map, T, schedule)
-    )
-    systems["disturbance"] = disturbance = builder.AddNamedSystem(
-        "disturbance", DisturbanceSource(motion, surface)
-    )
-    systems["sensor"] = sensor = builder.AddNamedSystem(
-        "force_sensor",
-        ForceSensor(scenario.sensor.noise_std, scenario.sensor.bias, T, scenario.seed),
-    )
+    compiled = scenario.implementation == "compiled"
+    if (
+        compiled
+        and stiffness_map is None
+        and schedule is None
+        and (supports_symbolic_contact(tissue_model))
+    ):
+        contact = SymbolicTissueContact(arm, tissue_model)
+    else:
+        contact = TissueContactForce(arm, tissue_model, stiffness_map, T, schedule)
+    systems["tissue"] = tissue = builder.AddNamedSystem("tissue_contact", contact)
+    sensor_settings = (scenario.sensor.noise_std, scenario.sensor.bias, T, scenario.seed)
+    if compiled and scenario.duration <= SAMPLED_SOURCES_MAX_DURATION:
+        source = SampledDisturbance(motion, surface, scenario.duration, T)
+        reading = SampledForceSensor(*sensor_settings, scenario.duration)
+    else:
+        source, reading = DisturbanceSource(motion, surface), ForceSensor(*sensor_settings)
+    systems["disturbance"] = disturbance = builder.AddNamedSystem("disturbance", source)
+    systems["sensor"] = sensor = builder.AddNamedSystem("force_sensor", reading)
     systems["osc"] = osc = builder.AddNamedSystem(
         "operational_space_law",
         OperationalSpaceController(

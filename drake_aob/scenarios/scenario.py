@@ -289,6 +289,10 @@ class ArmConfig:
     command_limit: float = 0.0
 
 
+#: How the closed loop's parts are carried (see ``Scenario.implementation``).
+IMPLEMENTATIONS = ("compiled", "python")
+
+
 def _default_simulator() -> SimulatorConfig:
     # Fixed-step RK3 at the control period: the torque is piecewise constant on it, and the
     # fastest continuous dynamics (tissue lag gamma >= 20 ms) are 20x slower.
@@ -311,6 +315,11 @@ class Scenario:
         tissue, motion, controller, estimator, sensor, arm, safety: see their classes.
         faults: injected faults, each ``NAME[:key=value,...]`` (:mod:`drake_aob.faults`).
         simulator: Drake's integrator settings.
+        implementation: ``"compiled"`` (default): Drake's C++ systems carry the parts whose
+            math allows it (the contact of a homogeneous tissue with a continuous state, the
+            surface motion, the sensor noise), from the same models; ``"python"``: every part
+            is its readable Python LeafSystem (the reference the compiled parts are tested
+            against).
     """
 
     name: str = "custom"
@@ -327,6 +336,7 @@ class Scenario:
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     faults: list[str] = field(default_factory=list)
     simulator: SimulatorConfig = field(default_factory=_default_simulator)
+    implementation: str = "compiled"
 
 
 def preset(name: str) -> Scenario:
@@ -398,6 +408,8 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
             refuse("faults", text, "an arrhythmia only on the synthetic heart motion")
         if fault.start >= scenario.duration:
             refuse("faults", text, f"a start before the end of the run, {scenario.duration:g} s")
+    if scenario.implementation not in IMPLEMENTATIONS:
+        refuse("implementation", scenario.implementation, f"one of {IMPLEMENTATIONS}")
     safety = scenario.safety
     for name in ("force_limit", "force_rate_limit", "innovation_limit", "retract_speed"):
         positive(f"safety.{name}", getattr(safety, name), "")

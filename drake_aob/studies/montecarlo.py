@@ -212,11 +212,11 @@ def load_default_document() -> dict[str, Any]:
     return _read_yaml(DEFAULT_DISTRIBUTION)
 
 
-def load_distribution(path: Path | None = None) -> Distribution:
+def load_distribution(path: str | Path | None = None) -> Distribution:
     """The distribution of a YAML file (its fields override the defaults), or the default."""
     if path is None:
         return parse_distribution(load_default_document(), str(DEFAULT_DISTRIBUTION))
-    return parse_distribution(_read_yaml(path), str(path))
+    return parse_distribution(_read_yaml(Path(path)), str(path))
 
 
 @dataclass(frozen=True)

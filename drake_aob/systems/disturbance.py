@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
-from pydrake.systems.framework import LeafSystem_
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem_
+from pydrake.systems.primitives import TrajectorySource
 from pydrake.systems.scalar_conversion import TemplateSystem
+from pydrake.trajectories import PiecewisePolynomial
 
 from drake_aob.motion import SurfaceMotion
 
@@ -48,3 +53,42 @@ def DisturbanceSource_(T):
 
 
 DisturbanceSource = DisturbanceSource_[None]
+
+
+class SampledDisturbance(Diagram):
+    """The :class:`DisturbanceSource`'s surface, carried by Drake's C++ ``TrajectorySource``.
+
+    The motion is sampled (height and rate) every ``sample_period`` over ``duration`` into a
+    cubic Hermite ``PiecewisePolynomial``: at the samples it is the motion exactly, between
+    them (the integrator's inner stages) the cubic through both ends and their slopes. It
+    costs about 0.8 kB per sample; the builder uses it for runs of up to a minute.
+
+    Input ports:   none
+    Output ports:  surface_state [z_s; z_s'] (m, m/s)
+    State:         none
+
+    Args:
+        motion: a :class:`~drake_aob.motion.SurfaceMotion`.
+        nominal_height: surface height at t = 0, m.
+        duration: the simulated time to cover, s.
+        sample_period: s.
+    """
+
+    def __init__(
+        self, motion: SurfaceMotion, nominal_height: float, duration: float, sample_period: float
+    ) -> None:
+        super().__init__()
+        self.motion = motion
+        self.nominal_height = nominal_height
+        # Two samples past the end: the last step's stages stay inside the samples.
+        times = sample_period * np.arange(math.ceil(duration / sample_period) + 3)
+        height, rate = motion.sample(times)
+        surface = PiecewisePolynomial.CubicHermite(
+            times, (nominal_height + height)[np.newaxis, :], rate[np.newaxis, :]
+        )
+        builder = DiagramBuilder()
+        source = builder.AddNamedSystem(
+            "surface_trajectory", TrajectorySource(surface, output_derivative_order=1)
+        )
+        builder.ExportOutput(source.get_output_port(), "surface_state")
+        builder.BuildInto(self)

@@ -7,8 +7,10 @@ import math
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
-from pydrake.systems.framework import LeafSystem_
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem_
+from pydrake.systems.primitives import Adder, TrajectorySource
 from pydrake.systems.scalar_conversion import TemplateSystem
+from pydrake.trajectories import PiecewisePolynomial
 
 from drake_aob.errors import require_non_negative, require_positive
 
@@ -25,6 +27,12 @@ def sensor_noise(seed: int, sample: int) -> float:
     """The standard-normal noise of sample number ``sample``: a pure function of the seed."""
     block, index = divmod(sample, NOISE_BLOCK)
     return float(_noise_block(seed, block)[index])
+
+
+def sensor_noise_samples(seed: int, count: int) -> np.ndarray:
+    """``sensor_noise(seed, k)`` for ``k = 0 .. count - 1``."""
+    blocks = [_noise_block(seed, block) for block in range(-(-count // NOISE_BLOCK))]
+    return np.concatenate(blocks)[:count] if blocks else np.zeros(0)
 
 
 # float and AutoDiffXd only: the arithmetic is not symbolic (Expression is not offered).
@@ -102,3 +110,45 @@ def ForceSensor_(T):
 
 
 ForceSensor = ForceSensor_[None]
+
+
+class SampledForceSensor(Diagram):
+    """The :class:`ForceSensor`'s reading, with Drake's C++ systems: the bias and the noise of
+    every sample, precomputed into a zero-order-hold ``TrajectorySource``, added to the force.
+
+    The reading at ``t_k`` is the :class:`ForceSensor`'s: sample ``k``'s noise holds from just
+    before ``t_k`` (the sensor's own rounding allowance) to just before ``t_{k+1}``. It costs
+    about 0.3 kB per sample; the builder uses it for runs of up to a minute.
+
+    Input ports:   contact_force f (N)
+    Output ports:  measured_force (N)
+    State:         none
+
+    Args:
+        noise_std, bias, sample_period, seed: as for :class:`ForceSensor`.
+        duration: the simulated time to cover, s.
+    """
+
+    def __init__(
+        self,
+        noise_std: float,
+        bias: float,
+        sample_period: float,
+        seed: int,
+        duration: float,
+    ) -> None:
+        super().__init__()
+        self.noise_std = require_non_negative("noise_std", noise_std, "N")
+        self.sample_period = require_positive("sample_period", sample_period, "s")
+        self.bias, self.seed = float(bias), int(seed)
+        count = math.ceil(duration / sample_period) + 3
+        offset = self.bias + self.noise_std * sensor_noise_samples(self.seed, count)
+        starts = sample_period * (np.arange(count) - 1e-6)
+        reading_offset = PiecewisePolynomial.ZeroOrderHold(starts, offset[np.newaxis, :])
+        builder = DiagramBuilder()
+        source = builder.AddNamedSystem("noise_and_bias", TrajectorySource(reading_offset))
+        total = builder.AddNamedSystem("reading", Adder(2, 1))
+        builder.Connect(source.get_output_port(), total.get_input_port(1))
+        builder.ExportInput(total.get_input_port(0), "contact_force")
+        builder.ExportOutput(total.get_output_port(), "measured_force")
+        builder.BuildInto(self)

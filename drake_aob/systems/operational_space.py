@@ -165,10 +165,6 @@ def OperationalSpaceController_(T):
             v = arm_state[self._kinematics.num_positions :]
             error = self.hold_position - p
             a_des = self.position_gain * error - self.damping_gain * tip_velocity
-            command_direction = np.zeros(3)
-            if self.axis_mode == "force":
-                a_des[2] = -self.velocity_gain * tip_velocity[2]
-                command_direction[2] = -1.0
             M = plant.CalcMassMatrix(context)
             bias = (
                 plant.CalcBiasTerm(context)
@@ -177,7 +173,13 @@ def OperationalSpaceController_(T):
                 - J[2] * measured_force
             )
             J_inverse = _inverse(J)
-            qdd_0, qdd_b = J_inverse @ (a_des - Jdot_v), J_inverse @ command_direction
+            if self.axis_mode == "force":
+                a_des[2] = -self.velocity_gain * tip_velocity[2]
+                # The command enters as a_des_z = -u: its joint acceleration is -J^-1 e_z.
+                qdd_b = -J_inverse[:, 2]
+            else:
+                qdd_b = 0.0 * J_inverse[:, 2]
+            qdd_0 = J_inverse @ (a_des - Jdot_v)
             return M @ qdd_0 + bias, M @ qdd_b, qdd_0, qdd_b
 
         def command_bounds(self, tau_0, b, v=None, qdd_0=None, qdd_b=None) -> tuple[float, float]:
@@ -185,12 +187,13 @@ def OperationalSpaceController_(T):
             given the joint speeds ``v`` and accelerations ``qdd_0 + qdd_b u``, every joint's
             speed limit one sample ahead."""
             low, high = -self.command_limit, self.command_limit
-            values, gains, limits = list(tau_0), list(b), list(self._effort_limits)
+            # Python floats: the scalar arithmetic below is several times faster on them.
+            values, gains, limits = tau_0.tolist(), b.tolist(), self._effort_limits.tolist()
             if v is not None and self.update_period is not None:
                 period = self.update_period
-                values += list(v + period * qdd_0)
-                gains += list(period * qdd_b)
-                limits += list(self._velocity_limits)
+                values += (v + period * qdd_0).tolist()
+                gains += (period * qdd_b).tolist()
+                limits += self._velocity_limits.tolist()
             for value, gain, limit in zip(values, gains, limits, strict=True):
                 # |value + gain u| <= limit.
                 if gain > 0.0:

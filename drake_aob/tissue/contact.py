@@ -3,7 +3,8 @@
 A tissue model (:mod:`drake_aob.tissue.models`) is bilateral: it gives a force for any
 deformation. At a real contact the tool can leave the tissue, and the tissue's free surface then
 recovers on its own. :func:`unilateral_contact` turns a model into that contact law, for any
-scalar type (float or AutoDiffXd: only comparisons and arithmetic):
+scalar type (float or AutoDiffXd: only comparisons and arithmetic; Drake's symbolic Expression
+with ``where=if_then_else``):
 
 * The free surface lies at the deformation where the model's force is zero for its current state,
   :meth:`~drake_aob.tissue.models.TissueModel.free_deformation` (0 for the stateless models; for
@@ -21,6 +22,7 @@ jumps by ``b * rate`` at impact; that is the model, not the contact law.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 from scipy.optimize import brentq
@@ -35,6 +37,7 @@ def unilateral_contact(
     penetration_rate: Any,
     state: Any,
     stiffness_scale: Any = 1.0,
+    where: Callable[[Any, Any, Any], Any] | None = None,
 ) -> tuple[Any, list[Any], Any]:
     """Contact force, state derivative and tissue deformation of a unilateral contact.
 
@@ -50,6 +53,11 @@ def unilateral_contact(
         The model's continuous state.
     stiffness_scale : scalar
         Local stiffness relative to the model's (inhomogeneous tissue).
+    where : callable, optional
+        ``where(condition, if_true, if_false)`` for a scalar type whose comparisons are not
+        booleans (Drake's ``symbolic.if_then_else`` for Expressions): both branches are then
+        built and selected by it. Without it the comparisons are evaluated (float,
+        AutoDiffXd) and only the branch taken is computed.
 
     Returns
     -------
@@ -57,13 +65,30 @@ def unilateral_contact(
         Force on the tool (N, >= 0), derivative of ``state``, and the tissue deformation (m).
     """
     free = model.free_deformation(state, stiffness_scale)
-    if penetration > free:
-        force = model.force(penetration, penetration_rate, state, stiffness_scale)
-        if force < 0.0:
-            force = 0.0 * force
-        derivative = model.state_derivative(penetration, penetration_rate, state, stiffness_scale)
-        return force, derivative, penetration
-    # Off the tissue: the free surface moves with the state; stateless laws ignore the rate.
+    if where is None:
+        if penetration > free:
+            return _in_contact(model, penetration, penetration_rate, state, stiffness_scale)
+        return _off_tissue(model, free, penetration, penetration_rate, state, stiffness_scale)
+    contact = penetration > free
+    on = _in_contact(model, penetration, penetration_rate, state, stiffness_scale, where)
+    off = _off_tissue(model, free, penetration, penetration_rate, state, stiffness_scale)
+    derivative = [where(contact, a, b) for a, b in zip(on[1], off[1], strict=True)]
+    return where(contact, on[0], off[0]), derivative, where(contact, on[2], off[2])
+
+
+def _in_contact(model, penetration, penetration_rate, state, stiffness_scale, where=None):
+    """Tool and tissue move together: the model's force, clipped at zero."""
+    force = model.force(penetration, penetration_rate, state, stiffness_scale)
+    if where is not None:
+        force = where(force < 0.0, 0.0 * force, force)
+    elif force < 0.0:
+        force = 0.0 * force
+    derivative = model.state_derivative(penetration, penetration_rate, state, stiffness_scale)
+    return force, derivative, penetration
+
+
+def _off_tissue(model, free, penetration, penetration_rate, state, stiffness_scale):
+    """Off the tissue: the free surface moves with the state; stateless laws ignore the rate."""
     derivative = model.state_derivative(free, 0.0 * penetration_rate, state, stiffness_scale)
     return 0.0 * penetration, derivative, free
 
