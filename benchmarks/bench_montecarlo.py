@@ -1,6 +1,6 @@
 """Monte Carlo on Dask: the speed-up of two local workers over one, and the cost of a run.
 
-    python benchmarks/bench_montecarlo.py [--runs 8] [--duration 5]
+    python benchmarks/bench_montecarlo.py [--runs 16] [--duration 5]
 
 Draws ``--runs`` runs from the default distribution (``--duration`` s each, errors after a
 fifth of it) and runs them on a LocalCluster of one worker, then of two (wall time from the
@@ -22,7 +22,7 @@ from drake_aob.studies import montecarlo
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=8)
+    parser.add_argument("--runs", type=int, default=16)
     parser.add_argument("--duration", type=float, default=5.0)
     arguments = parser.parse_args()
     distribution = dataclasses.replace(

@@ -51,7 +51,7 @@ CALLBACKS = {
 }
 
 
-METRICS = ("compensation_ratio", "force_error_p2p_N", "max_force_N", "beta_estimate_final")
+METRICS = ("force_error_p2p_N", "force_error_rms_N", "max_force_N", "beta_estimate_final")
 
 
 def scenario(duration: float, integrator: str, implementation: str = "compiled"):
