@@ -154,6 +154,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="on-line beta estimation and re-design (default: on for static)",
     )
     parser.add_argument(
+        "--estimate-tissue",
+        action="store_true",
+        help="on-line estimation of alpha, beta and gamma (each while the motion excites it; "
+        "beta drives the re-design)",
+    )
+    parser.add_argument(
         "--meshcat",
         action="store_true",
         help="visualise in Meshcat (runs in real time; prints the URL)",
@@ -265,6 +271,8 @@ def scenario_from_arguments(arguments: argparse.Namespace):
         scenario.safety.force_limit = option("force_limit")
     if option("estimate_beta") is not None:
         scenario.estimator.enabled = option("estimate_beta")
+    if option("estimate_tissue"):
+        scenario.estimator.enabled, scenario.estimator.parameters = True, "all"
     if scenario.controller.kind == "off":
         scenario.estimator.enabled = False
     return validate_scenario(scenario, str(option("scenario") or "scenario"))
@@ -281,6 +289,16 @@ def format_metrics(metrics: dict[str, Any]) -> str:
         value = metrics.get(key)
         if value is not None:
             lines.append(f"  {label:<32} {pattern.format(value)}")
+    if metrics.get("tissue_estimate_final"):
+        estimate, spread = metrics["tissue_estimate_final"], metrics["excitation_final"]
+        lines.append(
+            f"  {'final tissue estimate':<32} alpha {estimate['alpha']:.3f} N s/m, "
+            f"beta {estimate['beta']:.2f} N/m, gamma {estimate['gamma']:.4f} s"
+        )
+        lines.append(
+            f"  {'excitation (last window)':<32} relative std alpha {spread['alpha']:.0%}, "
+            f"beta {spread['beta']:.0%}, gamma {spread['gamma']:.0%}"
+        )
     for fault in metrics.get("faults", []):
         settings = ", ".join(
             f"{k} {v:g}" for k, v in fault.items() if k != "kind" and v is not None

@@ -44,6 +44,7 @@ from drake_aob.design.motion_feedforward import (
 from drake_aob.design.plant import ContactPlant
 from drake_aob.design.safety import SafetyLimits
 from drake_aob.design.stiffness_estimation import StiffnessEstimator
+from drake_aob.design.viscoelastic_estimation import ViscoelasticEstimator
 from drake_aob.errors import InvalidParameterError, require_positive
 from drake_aob.faults import SENSOR_FAULTS, FaultSpec, parse_fault
 from drake_aob.motion import (
@@ -83,6 +84,7 @@ from drake_aob.systems.symbolic_tissue_contact import (
     supports_symbolic_contact,
 )
 from drake_aob.systems.tissue_contact import TissueContactForce
+from drake_aob.systems.viscoelastic_estimator import ViscoelasticEstimatorSystem
 from drake_aob.tissue.contact import static_deformation
 from drake_aob.tissue.models import KelvinBoltzmann, TissueModel, model_class
 
@@ -117,6 +119,8 @@ LOGGED_SIGNALS = {
     "state_estimate": ("aob", "state_estimate", 10, True),
     "stiffness_estimate": ("estimator", "stiffness_estimate", 10, True),
     "stiffness_variance": ("estimator", "stiffness_variance", 10, True),
+    "tissue_estimate": ("estimator", "tissue_estimate", 10, True),
+    "excitation": ("estimator", "excitation", 10, True),
     "feedforward": ("feedforward", "feedforward", 10, True),
     "surface_estimate": ("feedforward", "surface_estimate", 10, True),
 }
@@ -299,6 +303,35 @@ class KnownRates:
     heart: float | Rhythm
     initial: dict[str, float]
     period: float = math.inf
+
+
+def motion_frequencies(motion: SurfaceMotion) -> list[float]:
+    """The frequencies (Hz) of a surface motion of constant rates, for the estimator of all
+    three tissue parameters: none for static tissue, breathing's one, the synthetic heart's
+    respiration and heartbeat harmonics. The tissue is linear in the deformation, so the force
+    the motion makes holds exactly these frequencies."""
+    while isinstance(motion, SurfaceJump):
+        motion = motion.motion  # an injected contact loss does not change the rates
+    if isinstance(motion, StaticSurface):
+        return []
+    if isinstance(motion, Breathing):
+        return [motion.frequency]
+    if isinstance(motion, HeartMotion) and not motion.variability and not motion.rate_steps:
+        return [
+            rate * (k + 1)
+            for rate, amplitudes in (
+                (motion.respiration_rate, motion.respiration_amplitudes),
+                (motion.heart_rate, motion.heart_amplitudes),
+            )
+            for k in range(len(amplitudes))
+        ]
+    raise InvalidParameterError(
+        "estimator.parameters",
+        "all",
+        "'beta' on this motion (the estimator of all three separates only the harmonics of "
+        "constant rates: static, breathing, or the synthetic heart without variability or "
+        "rate steps)",
+    )
 
 
 def known_rate_sources(scenario: Scenario, motion: SurfaceMotion) -> KnownRates:
@@ -649,20 +682,35 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
         connect(force, controller.GetInputPort("measured_force"))
         connect(desired.get_output_port(), controller.GetInputPort("desired_force"))
         if scenario.estimator.enabled:
-            nominal = design.plant.tissue
-            estimator = StiffnessEstimator(
-                nominal.alpha,
-                nominal.gamma,
-                T,
-                scenario.estimator.process_variance,
-                scenario.estimator.measurement_variance,
-            )
-            systems["estimator"] = estimator_system = builder.AddNamedSystem(
-                "stiffness_estimator",
-                StiffnessEstimatorSystem(
-                    estimator, nominal.beta, scenario.estimator.initial_variance, p_WoEo_W[2]
-                ),
-            )
+            settings, nominal = scenario.estimator, design.plant.tissue
+            if settings.parameters == "all":
+                estimator_system = ViscoelasticEstimatorSystem(
+                    ViscoelasticEstimator(
+                        nominal,
+                        T,
+                        settings.relative_process_variance,
+                        settings.measurement_variance,
+                        settings.initial_relative_std,
+                        motion_frequencies(motion),
+                        excitation_window=settings.excitation_window,
+                        excitation_threshold=settings.excitation_threshold,
+                    ),
+                    p_WoEo_W[2],
+                )
+            else:
+                estimator_system = StiffnessEstimatorSystem(
+                    StiffnessEstimator(
+                        nominal.alpha,
+                        nominal.gamma,
+                        T,
+                        settings.process_variance,
+                        settings.measurement_variance,
+                    ),
+                    nominal.beta,
+                    settings.initial_variance,
+                    p_WoEo_W[2],
+                )
+            systems["estimator"] = builder.AddNamedSystem("stiffness_estimator", estimator_system)
             connect(force, estimator_system.GetInputPort("measured_force"))
             connect(
                 tissue.GetOutputPort("tool_tip_state"),
@@ -678,7 +726,7 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
 
     loggers = {}
     for name, (key, port, periods, _) in LOGGED_SIGNALS.items():
-        if key in systems:
+        if key in systems and systems[key].HasOutputPort(port):
             logger = LogVectorOutput(systems[key].GetOutputPort(port), builder, periods * T)
             logger.set_name(f"log_{name}")
             loggers[name] = logger

@@ -37,6 +37,7 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import EventStatus
 
+from drake_aob.design.viscoelastic_estimation import PARAMETERS
 from drake_aob.errors import DrakeAobError
 from drake_aob.numerics import single_threaded_blas
 from drake_aob.scenarios.builder import LOGGED_SIGNALS, ClosedLoop, build_closed_loop
@@ -233,6 +234,11 @@ def compute_metrics(
     }
     if "stiffness_estimate" in run.signals:
         metrics["beta_estimate_final"] = float(run.signal("stiffness_estimate")[1][-1])
+    if "tissue_estimate" in run.signals:
+        final = run.signals["tissue_estimate"][1][:, -1]
+        excitation = run.signals["excitation"][1][:, -1]
+        metrics["tissue_estimate_final"] = dict(zip(PARAMETERS, map(float, final), strict=True))
+        metrics["excitation_final"] = dict(zip(PARAMETERS, map(float, excitation), strict=True))
     metrics.update(safety_metrics(run))
     if reference is not None:
         if isinstance(reference, SimulationRun):

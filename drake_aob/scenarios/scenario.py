@@ -226,21 +226,36 @@ class ControllerConfig:
 
 @dataclass
 class EstimatorConfig:
-    """On-line estimation of beta (Section 5.1) and the controller re-design it drives.
+    """On-line estimation of the tissue (Section 5.1) and the controller re-design it drives.
 
     Attributes:
-        enabled: run the estimator and re-design the AOB on-line.
-        process_variance: Q_beta, (N/m)^2 per sample.
-        measurement_variance: R_beta, N^2.
-        initial_variance: P_0, (N/m)^2.
+        enabled: run the estimator and re-design the AOB on-line (from the estimated beta).
+        parameters: ``"beta"`` (the paper's scalar Kalman filter, alpha and gamma from the
+            design) or ``"all"`` (alpha, beta and gamma, each updated only while the motion
+            excites it; on a periodic surface the motion's harmonics are separated:
+            :mod:`drake_aob.design.viscoelastic_estimation`).
+        process_variance: Q_beta, (N/m)^2 per sample (``beta``).
+        measurement_variance: R, N^2.
+        initial_variance: P_0, (N/m)^2 (``beta``).
+        relative_process_variance: random walk of each parameter per sample, relative to the
+            design's value squared (``all``).
+        initial_relative_std: initial standard deviation, relative to the design's (``all``).
+        excitation_window: s, the window of the excitation measure (``all``).
+        excitation_threshold: largest relative standard deviation the window must support
+            for a parameter to be updated (``all``).
         redesign_period: s between re-design checks.
         redesign_deadband: relative change of beta that triggers a re-design.
     """
 
     enabled: bool = False
+    parameters: str = "beta"
     process_variance: float = 1e-2
     measurement_variance: float = 4e-4
     initial_variance: float = 1e4
+    relative_process_variance: float = 1e-7
+    initial_relative_std: float = 0.3
+    excitation_window: float = 1.0
+    excitation_threshold: float = 0.25
     redesign_period: float = 0.1
     redesign_deadband: float = 0.01
 
@@ -289,6 +304,8 @@ class ArmConfig:
     command_limit: float = 0.0
 
 
+#: What the on-line estimator estimates (see ``EstimatorConfig.parameters``).
+ESTIMATED_PARAMETERS = ("beta", "all")
 #: How the closed loop's parts are carried (see ``Scenario.implementation``).
 IMPLEMENTATIONS = ("compiled", "python")
 
@@ -408,6 +425,10 @@ def validate_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
             refuse("faults", text, "an arrhythmia only on the synthetic heart motion")
         if fault.start >= scenario.duration:
             refuse("faults", text, f"a start before the end of the run, {scenario.duration:g} s")
+    if scenario.estimator.parameters not in ESTIMATED_PARAMETERS:
+        refuse(
+            "estimator.parameters", scenario.estimator.parameters, f"one of {ESTIMATED_PARAMETERS}"
+        )
     if scenario.implementation not in IMPLEMENTATIONS:
         refuse("implementation", scenario.implementation, f"one of {IMPLEMENTATIONS}")
     safety = scenario.safety

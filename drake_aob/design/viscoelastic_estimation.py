@@ -1,0 +1,228 @@
+"""On-line estimation of all three Kelvin-Boltzmann parameters, alpha, beta and gamma.
+
+The paper estimates beta alone (:mod:`drake_aob.design.stiffness_estimation`) and names the
+other two as further work. Filtered by ``1 / (gamma s + 1)`` the KB law reads
+
+    f = beta phi + alpha psi,   phi = x / (gamma s + 1),   psi = (x - phi) / gamma
+
+which is linear in alpha and beta and not in gamma. An extended Kalman filter tracks
+``theta = [alpha, beta, gamma, c]`` as random walks, with the force as its measurement:
+
+    y_k = beta phi_k + alpha psi_k + c . b(t_k) + eta_k,
+    h_k = [psi_k, phi_k, sigma_k (beta - alpha / gamma) - alpha psi_k / gamma, b(t_k)]
+
+where ``sigma = d phi / d gamma = -psi / (gamma s + 1)`` (differentiate
+``gamma phi' + phi = x``) is run through the same exact first-order-hold filter as ``phi``.
+
+**Moving tissue.** The robot knows the tool's travel from the height where it first touched the
+tissue, not the tissue's deformation: on a surface that moves, ``x = travel + (z_s - z_0)``. The
+surface term reaches the force through the same linear law, so for a periodic surface of known
+rates it is a sum of sinusoids at the motion's harmonics: the nuisance coefficients ``c`` on the
+basis ``b(t) = [cos w_i t, sin w_i t]`` carry it, and the tissue parameters are estimated only
+from what the tool does beyond the motion (the approach, steps of the desired force).
+
+**Excitation.** What the data say about each parameter is measured on a sliding window: the
+information ``I_k = lambda I_{k-1} + h_k h_k^T / R`` (``lambda = 1 - T / window``) gives the
+relative standard deviations ``sqrt((I^-1)_jj) / theta_j`` that the window supports. A tissue
+parameter is updated only while its relative standard deviation is below ``excitation_threshold``;
+otherwise it holds (its gain is zeroed: the Joseph form keeps the covariance consistent). While
+the tool holds its depth on static tissue, or follows a moving surface exactly, alpha and gamma
+are not identifiable and hold; beta is identified by the static load alone.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from drake_aob.errors import InvalidParameterError, require_non_negative, require_positive
+from drake_aob.tissue.models import KelvinBoltzmann, first_order_hold_coefficients
+
+#: The tissue parameters, in the order of the estimate.
+PARAMETERS = ("alpha", "beta", "gamma")
+
+
+@dataclass(frozen=True)
+class ViscoelasticEstimator:
+    """Extended Kalman filter on the KB alpha (N s/m), beta (N/m) and gamma (s).
+
+    Parameters
+    ----------
+    nominal : KelvinBoltzmann
+        The design tissue: the initial estimate and the scale of the covariances.
+    sample_period : float
+        s.
+    process_variance : float
+        Random-walk variance of each tissue parameter per sample, relative to its nominal value
+        squared.
+    measurement_variance : float
+        ``R``, N^2: the force-sensor noise variance.
+    initial_relative_std : float
+        Initial standard deviation of each tissue parameter, relative to its nominal value.
+    motion_frequencies : sequence of float
+        Hz: the harmonics of a periodic surface motion (empty on static tissue).
+    nuisance_variance : float
+        Random-walk variance of each motion coefficient per sample, N^2.
+    excitation_window : float
+        s: the sliding window of the excitation measure.
+    excitation_threshold : float
+        Largest relative standard deviation at which a tissue parameter is updated.
+    excitation_every : int
+        Samples between two decisions of which parameters to update (the excitation measure
+        inverts the window's information matrix: once every 10 ms is enough).
+    """
+
+    nominal: KelvinBoltzmann
+    sample_period: float = 1e-3
+    process_variance: float = 1e-7
+    measurement_variance: float = 4e-4
+    initial_relative_std: float = 0.3
+    motion_frequencies: Sequence[float] = ()
+    nuisance_variance: float = 1e-8
+    excitation_window: float = 1.0
+    excitation_threshold: float = 0.25
+    excitation_every: int = 10
+    _frequencies: np.ndarray = field(init=False, repr=False)
+    _process_variances: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.nominal, KelvinBoltzmann):
+            raise InvalidParameterError("nominal", self.nominal, "a KelvinBoltzmann tissue")
+        require_positive("nominal alpha", self.nominal.alpha, "N s/m")
+        require_positive("T", self.sample_period, "s")
+        require_non_negative("process_variance", self.process_variance, "(relative)^2")
+        require_positive("measurement_variance", self.measurement_variance, "N^2")
+        require_positive("initial_relative_std", self.initial_relative_std, "")
+        require_non_negative("nuisance_variance", self.nuisance_variance, "N^2")
+        if not self.excitation_window > 2.0 * self.sample_period:
+            raise InvalidParameterError(
+                "excitation_window", self.excitation_window, "> two samples, s"
+            )
+        require_positive("excitation_threshold", self.excitation_threshold, "")
+        frequencies = np.asarray(list(self.motion_frequencies), dtype=float)
+        if frequencies.size and not (np.all(np.isfinite(frequencies)) and frequencies.min() > 0):
+            raise InvalidParameterError(
+                "motion_frequencies", frequencies.tolist(), "finite frequencies > 0 Hz"
+            )
+        object.__setattr__(self, "_frequencies", frequencies)
+        if not (isinstance(self.excitation_every, int) and self.excitation_every >= 1):
+            raise InvalidParameterError("excitation_every", self.excitation_every, "an int >= 1")
+        variances = np.concatenate(
+            [
+                self.process_variance * self._nominal_vector() ** 2,
+                np.full(2 * frequencies.size, self.nuisance_variance),
+            ]
+        )
+        object.__setattr__(self, "_process_variances", variances)
+
+    @property
+    def num_parameters(self) -> int:
+        """Tissue parameters and motion coefficients: ``3 + 2 * len(motion_frequencies)``."""
+        return 3 + 2 * self._frequencies.size
+
+    @property
+    def state_size(self) -> int:
+        """Length of the filter's state vector (see :meth:`initial_state`)."""
+        n = self.num_parameters
+        return n + 2 * n * n + 7
+
+    def initial_state(self, deformation: float = 0.0) -> np.ndarray:
+        """``[theta; P; I; phi, sigma, psi, x; updated]``: the filters at rest at
+        ``deformation``, no tissue parameter updated yet (``updated`` is 1 for each of alpha,
+        beta, gamma while the window supports updating it)."""
+        n = self.num_parameters
+        nominal = self._nominal_vector()
+        theta = np.concatenate([nominal, np.zeros(n - 3)])
+        spread = np.concatenate(
+            [self.initial_relative_std * nominal, np.ones(n - 3)]  # motion terms ~ 1 N
+        )
+        filters = [deformation, 0.0, 0.0, deformation, 0.0, 0.0, 0.0]
+        return np.concatenate([theta, np.diag(spread**2).ravel(), np.zeros(n * n), filters])
+
+    def unpack(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(theta, P, I, filters)`` views of a state vector (``theta``: alpha, beta,
+        gamma and the motion coefficients; ``filters``: phi, sigma, psi, x and the
+        three update flags)."""
+        n = self.num_parameters
+        theta = state[:n]
+        covariance = state[n : n + n * n].reshape(n, n)
+        information = state[n + n * n : n + 2 * n * n].reshape(n, n)
+        return theta, covariance, information, state[n + 2 * n * n :]
+
+    def relative_std(self, state: np.ndarray) -> np.ndarray:
+        """What the window supports: the relative standard deviations of alpha, beta, gamma
+        (inf where the window holds no information about a parameter)."""
+        theta, _, information, _ = self.unpack(state)
+        return self._relative_std(theta, information)
+
+    def parameters(self, state: np.ndarray) -> np.ndarray:
+        """The estimated ``[alpha (N s/m), beta (N/m), gamma (s)]``."""
+        return self.unpack(state)[0][:3].copy()
+
+    def tissue(self, state: np.ndarray) -> KelvinBoltzmann:
+        """The estimated tissue."""
+        alpha, beta, gamma = (float(value) for value in self.parameters(state))
+        return KelvinBoltzmann(alpha=alpha, beta=beta, gamma=gamma)
+
+    def update(self, state: np.ndarray, time: float, deformation: float, force: float):
+        """One sample: the new state from the tool's travel (m) and the force (N) at ``time``."""
+        theta, covariance, information, filters = self.unpack(np.asarray(state, dtype=float))
+        theta = theta.copy()
+        phi, sigma, psi_previous, x_previous = filters[:4]
+        updated = filters[4:]
+        alpha, beta, gamma = theta[:3].tolist()
+        a, b0, b1 = first_order_hold_coefficients(0.0, 1.0, gamma, self.sample_period)
+        phi = a * phi + b0 * deformation + b1 * x_previous
+        psi = (deformation - phi) / gamma
+        sigma = a * sigma - b0 * psi - b1 * psi_previous
+        angles = 2.0 * math.pi * self._frequencies * time
+        basis = np.concatenate([np.cos(angles), np.sin(angles)])
+        gamma_sensitivity = sigma * (beta - alpha / gamma) - alpha * psi / gamma
+        h = np.concatenate([[psi, phi, gamma_sensitivity], basis])
+        predicted = beta * phi + alpha * psi + theta[3:] @ basis
+
+        R = self.measurement_variance
+        forgetting = 1.0 - self.sample_period / self.excitation_window
+        information = forgetting * information + np.outer(h, h) / R
+        if round(time / self.sample_period) % self.excitation_every == 0:
+            relative_std = self._relative_std(theta, information)
+            updated = (relative_std < self.excitation_threshold).astype(float)
+
+        prior = covariance + np.diag(self._process_variances)
+        spread = prior @ h
+        innovation_variance = h @ spread + R
+        gain = spread / innovation_variance
+        gain[:3] *= updated
+        theta = theta + gain * (force - predicted)
+        # Physical range: a damper and a spring (kept above a thousandth of the design's, where
+        # the relative spreads stay finite), and a relaxation time above two samples (the
+        # filters' discretisation needs it).
+        theta[0] = max(theta[0], 1e-3 * self.nominal.alpha)
+        theta[1] = max(theta[1], 1e-3 * self.nominal.beta)
+        theta[2] = max(theta[2], 2.0 * self.sample_period)
+        # Joseph form, expanded: consistent for any gain, the held (zeroed) rows included.
+        cross = np.outer(gain, spread)
+        covariance = prior - cross - cross.T + innovation_variance * np.outer(gain, gain)
+        return np.concatenate(
+            [
+                theta,
+                covariance.ravel(),
+                information.ravel(),
+                [phi, sigma, psi, deformation],
+                updated,
+            ]
+        )
+
+    def _nominal_vector(self) -> np.ndarray:
+        return np.array([self.nominal.alpha, self.nominal.beta, self.nominal.gamma])
+
+    def _relative_std(self, theta: np.ndarray, information: np.ndarray) -> np.ndarray:
+        # A tiny prior (1e-9 of the nominal precision) keeps the window's matrix invertible
+        # before the data say anything: without data the result is far above any threshold.
+        scale = np.concatenate([self._nominal_vector(), np.ones(self.num_parameters - 3)])
+        regularised = information + np.diag(1e-9 / scale**2)
+        variances = np.diag(np.linalg.inv(regularised))[:3]
+        return np.sqrt(np.maximum(variances, 0.0)) / np.abs(theta[:3])

@@ -1,0 +1,136 @@
+"""On-line estimation of alpha, beta and gamma: convergence where the motion excites them, a
+hold where it does not, the surface motion separated, and the Drake system in a scenario."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from drake_aob.design.stiffness_estimation import StiffnessEstimator
+from drake_aob.design.viscoelastic_estimation import ViscoelasticEstimator
+from drake_aob.errors import InvalidParameterError
+from drake_aob.scenarios import experiment
+from drake_aob.scenarios.builder import build_closed_loop, motion_frequencies
+from drake_aob.scenarios.scenario import preset
+from drake_aob.systems.viscoelastic_estimator import ViscoelasticEstimatorSystem
+from drake_aob.tissue.models import KelvinBoltzmann
+
+T = 1e-3
+DESIGN = KelvinBoltzmann(alpha=5.0, beta=290.0, gamma=0.02)
+
+
+def run(estimator, travel, force, every=1):
+    state = estimator.initial_state()
+    history = []
+    for k, (x, f) in enumerate(zip(travel, force, strict=True)):
+        state = estimator.update(state, k * T, x, f)
+        if k % every == 0:
+            history.append((estimator.parameters(state), estimator.relative_std(state)))
+    return state, history
+
+
+def loading(duration: float, steps: bool) -> np.ndarray:
+    """The tool's travel: a 50 ms approach to 6.9 mm, and a 2 mm step from 2 to 3 s."""
+    time = np.arange(0.0, duration, T)
+    travel = 0.0069 * (1.0 - np.exp(-time / 0.05))
+    if steps:
+        travel = travel + 0.002 * ((time > 2.0) & (time < 3.0))
+    return travel
+
+
+def noisy_force(tissue, deformation, seed=0):
+    noise = 0.02 * np.random.default_rng(seed).standard_normal(deformation.size)
+    return tissue.simulate(deformation, T) + noise
+
+
+def test_alpha_and_gamma_move_towards_a_tissue_off_by_two_with_each_excitation():
+    true = KelvinBoltzmann(alpha=10.0, beta=290.0, gamma=0.04)
+    travel = loading(5.0, steps=True)
+    estimator = ViscoelasticEstimator(DESIGN, T)
+    _, history = run(estimator, travel, noisy_force(true, travel), every=100)
+
+    def way(parameters):  # the fraction of the way from the design to the truth
+        return (parameters[[0, 2]] - [5.0, 0.02]) / ([10.0, 0.04] - np.array([5.0, 0.02]))
+
+    after_approach, after_step = way(history[19][0]), way(history[-1][0])
+    assert np.all(after_approach > 0.02)  # the approach moves them the right way ...
+    assert np.all(after_step > 0.5) and np.all(after_step < 1.1)  # ... the step most of the way
+    assert history[-1][0][1] == pytest.approx(290.0, rel=0.01)
+
+
+def test_without_excitation_alpha_and_gamma_hold_and_say_so():
+    true = KelvinBoltzmann(alpha=10.0, beta=290.0, gamma=0.04)
+    travel = loading(8.0, steps=False)  # one approach, then the tool holds its depth
+    estimator = ViscoelasticEstimator(DESIGN, T)
+    _, history = run(estimator, travel, noisy_force(true, travel), every=100)
+    late = [parameters for parameters, spread in history[40:] if spread[0] > 0.25]
+    assert len(late) > 20  # the window stops supporting alpha and gamma during the hold ...
+    held = np.array(late)
+    np.testing.assert_array_equal(held[:, [0, 2]], held[[0] * len(held)][:, [0, 2]])  # ... held
+    assert np.ptp(held[:, 1]) < 3.0  # beta keeps being estimated from the static load
+    assert history[-1][1][1] < 0.01
+
+
+def test_the_surface_motion_is_separated_where_beta_alone_swings():
+    time = np.arange(0.0, 20.0, T)
+    surface = 0.005 * np.sin(2 * np.pi * 0.2 * time)
+    travel = loading(20.0, steps=False) + 0.9 * surface  # the tool follows 90 % of the motion
+    force = noisy_force(DESIGN, travel - 0.9 * surface + surface)
+    estimator = ViscoelasticEstimator(DESIGN, T, motion_frequencies=[0.2])
+    _, history = run(estimator, travel, force, every=100)
+    betas = np.array([parameters[1] for parameters, _ in history[50:]])
+    assert np.all(np.abs(betas / 290.0 - 1.0) < 0.02)
+    # The paper's filter reads the motion as deformation.
+    scalar = StiffnessEstimator(DESIGN.alpha, DESIGN.gamma, T)
+    state, swings = scalar.initial_state(290.0, 1e4), []
+    for k, (x, f) in enumerate(zip(travel, force, strict=True)):
+        state = scalar.update(state, x, f)
+        if k >= 5000:
+            swings.append(state[0])
+    assert np.ptp(swings) > 50.0
+
+
+@pytest.mark.parametrize(
+    ("arguments", "field"),
+    [
+        ({"nominal": KelvinBoltzmann(alpha=0.0, beta=290.0, gamma=0.02)}, "nominal alpha"),
+        ({"motion_frequencies": [0.2, -1.0]}, "motion_frequencies"),
+        ({"excitation_window": 1e-3}, "excitation_window"),
+        ({"excitation_every": 0}, "excitation_every"),
+    ],
+)
+def test_bad_settings_name_their_field(arguments, field):
+    settings = {"nominal": DESIGN, "sample_period": T, **arguments}
+    with pytest.raises(InvalidParameterError, match=field):
+        ViscoelasticEstimator(**settings)
+
+
+def test_the_scenario_estimates_all_three_on_breathing():
+    scenario = preset("breathing")
+    scenario.duration, scenario.metrics_start = 10.0, 2.0
+    scenario.estimator.enabled, scenario.estimator.parameters = True, "all"
+    loop = build_closed_loop(scenario)
+    system = loop.systems["estimator"]
+    assert isinstance(system, ViscoelasticEstimatorSystem)
+    assert {
+        system.get_output_port(i).get_name(): system.get_output_port(i).size() for i in range(4)
+    } == {
+        "stiffness_estimate": 1,
+        "stiffness_variance": 1,
+        "tissue_estimate": 3,
+        "excitation": 3,
+    }
+    result = experiment.simulate(scenario)
+    times, beta = result.signal("stiffness_estimate")
+    assert np.all(np.abs(beta[times >= 5.0] / 290.0 - 1.0) < 0.03)
+    metrics = experiment.compute_metrics(result, None)
+    assert set(metrics["tissue_estimate_final"]) == {"alpha", "beta", "gamma"}
+
+
+def test_motions_whose_rates_vary_are_refused_with_the_field():
+    scenario = preset("heart")
+    assert len(motion_frequencies(build_closed_loop(scenario).systems["disturbance"].motion)) == 6
+    scenario.motion.kind = "realistic_heart"
+    scenario.estimator.enabled, scenario.estimator.parameters = True, "all"
+    with pytest.raises(InvalidParameterError, match=r"estimator\.parameters"):
+        build_closed_loop(scenario)
