@@ -261,6 +261,20 @@ def test_aob_redesign_input_exists_only_with_a_policy():
     assert not AobForceController(DESIGN).HasInputPort("stiffness_estimate")
 
 
+@pytest.mark.parametrize(("estimate", "designed_for"), [(300.0, 300.0), (2000.0, 200.0)])
+def test_aob_redesigns_for_a_trusted_estimate_and_holds_for_a_lost_one(estimate, designed_for):
+    # DESIGN's beta is 200 N/m; 2000 N/m is beyond the trusted factor of 4.
+    system = AobForceController(DESIGN, RedesignPolicy(period=0.01))
+    context = system.CreateDefaultContext()
+    system.GetInputPort("measured_force").FixValue(context, [0.5])
+    system.GetInputPort("desired_force").FixValue(context, [1.0])
+    system.GetInputPort("stiffness_estimate").FixValue(context, [estimate])
+    simulator = Simulator(system, context)
+    simulator.AdvanceTo(0.05)
+    beta_in_use = context.get_discrete_state_vector().GetAtIndex(DESIGN.num_states + 1)
+    assert beta_in_use == pytest.approx(designed_for)
+
+
 def test_stiffness_estimator_system():
     estimator = StiffnessEstimator(alpha=34.3, gamma=0.024)
     system = StiffnessEstimatorSystem(estimator, 200.0, 1e4, contact_height=0.05)

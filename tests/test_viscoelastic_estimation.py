@@ -43,19 +43,20 @@ def noisy_force(tissue, deformation, seed=0):
     return tissue.simulate(deformation, T) + noise
 
 
-def test_alpha_and_gamma_move_towards_a_tissue_off_by_two_with_each_excitation():
+def test_alpha_and_gamma_converge_under_persistent_excitation_on_a_tissue_off_by_two():
     true = KelvinBoltzmann(alpha=10.0, beta=290.0, gamma=0.04)
-    travel = loading(5.0, steps=True)
+    time = np.arange(0.0, 8.0, T)
+    # After the approach, the depth steps by 2 mm twice a second: persistent excitation.
+    travel = loading(8.0, steps=False) + 0.002 * (np.sin(4 * np.pi * time) > 0) * (time > 1.0)
     estimator = ViscoelasticEstimator(DESIGN, T)
     _, history = run(estimator, travel, noisy_force(true, travel), every=100)
-
-    def way(parameters):  # the fraction of the way from the design to the truth
-        return (parameters[[0, 2]] - [5.0, 0.02]) / ([10.0, 0.04] - np.array([5.0, 0.02]))
-
-    after_approach, after_step = way(history[19][0]), way(history[-1][0])
-    assert np.all(after_approach > 0.02)  # the approach moves them the right way ...
-    assert np.all(after_step > 0.5) and np.all(after_step < 1.1)  # ... the step most of the way
-    assert history[-1][0][1] == pytest.approx(290.0, rel=0.01)
+    (alpha, beta, gamma), spread = history[-1]
+    assert np.all(spread < estimator.excitation_threshold)  # the window supports all three
+    assert history[10][0][0] == 5.0  # nothing moved alpha during the approach alone ...
+    # ... the steps take alpha and gamma most of the way from the design to the truth.
+    assert (alpha - 5.0) / 5.0 > 0.75 and (gamma - 0.02) / 0.02 > 0.75
+    assert alpha < 10.5 and gamma < 0.042
+    assert beta == pytest.approx(290.0, rel=0.01)
 
 
 def test_without_excitation_alpha_and_gamma_hold_and_say_so():

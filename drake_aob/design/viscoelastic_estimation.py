@@ -83,7 +83,7 @@ class ViscoelasticEstimator:
     motion_frequencies: Sequence[float] = ()
     nuisance_variance: float = 1e-8
     excitation_window: float = 1.0
-    excitation_threshold: float = 0.25
+    excitation_threshold: float = 0.15
     excitation_every: int = 10
     _frequencies: np.ndarray = field(init=False, repr=False)
     _process_variances: np.ndarray = field(init=False, repr=False)

@@ -606,7 +606,8 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
         redesign = None
         if scenario.estimator.enabled:
             redesign = RedesignPolicy(
-                scenario.estimator.redesign_period, scenario.estimator.redesign_deadband
+                scenario.estimator.redesign_period,
+                scenario.estimator.redesign_deadband,
             )
         retune = None
         if config.kind == "aob_periodic":

@@ -255,7 +255,7 @@ class EstimatorConfig:
     relative_process_variance: float = 1e-7
     initial_relative_std: float = 0.3
     excitation_window: float = 1.0
-    excitation_threshold: float = 0.25
+    excitation_threshold: float = 0.15
     redesign_period: float = 0.1
     redesign_deadband: float = 0.01
 

@@ -48,13 +48,20 @@ class RedesignPolicy:
     time. The 1 % dead band keeps force-sensor noise in the estimate from triggering re-designs
     that change nothing: a 1 % stiffness error moves the phase margin of the paper's designs by
     0.13-0.22 deg and the gain margin by under 1.5 % (``drake-aob margins --case beta``).
+
+    An estimate more than ``trusted_factor`` away from the nominal design's beta (either way)
+    is not designed for: the design in use holds (an estimator that has lost the tissue must not
+    take the loop with it).
     """
 
     period: float = 0.1
     deadband: float = 0.01
+    trusted_factor: float = 4.0
 
     def __post_init__(self) -> None:
         require_positive("redesign period", self.period, "s")
+        if not self.trusted_factor > 1.0:
+            raise InvalidParameterError("redesign trusted_factor", self.trusted_factor, "> 1")
         require_non_negative("redesign deadband", self.deadband)
 
 
@@ -245,7 +252,11 @@ def AobForceController_(T):
             elif self.retune is not None:
                 self._periodic_update(context, state, new, y, r)
             else:
-                step = self._step if self._redesign_every is None else self._step_for(state[n + 1])
+                step = (
+                    self._step
+                    if self._redesign_every is None
+                    else self._cached_step(self._in_use(state), None, False)
+                )
                 new[: n + 1] = step(state[: n + 1], y, r)
             if self._redesign_every is not None:
                 self._maybe_redesign(context, new, r)
@@ -282,7 +293,7 @@ def AobForceController_(T):
                 if drift > self.retune.boost_threshold:
                     new[boost] = time + self.retune.boost_duration
             key = (
-                float(state[n + 1]),
+                self._in_use(state),
                 tuple(float(g) for g in gain_rates),
                 bool(time < new[boost]),
             )
@@ -306,36 +317,49 @@ def AobForceController_(T):
             if sample % self._redesign_every:
                 return
             n = self._n
-            estimate = self._stiffness_estimate.Eval(context)[0]
-            current = new[n + 1]
-            if not abs(estimate - current) > self.redesign.deadband * current or estimate <= 0.0:
+            current = self._in_use(new)
+            beta = float(self._stiffness_estimate.Eval(context)[0])
+            estimate = (current[0], beta, current[2])
+            moved = abs(beta - current[1]) > self.redesign.deadband * current[1]
+            nominal, factor = self.design.plant.stiffness, self.redesign.trusted_factor
+            if not (moved and nominal / factor <= beta <= nominal * factor):
                 return
             rates = (
                 tuple(float(g) for g in new[n + 2 : n + 2 + len(RATE_SOURCES)])
                 if self.retune is not None
                 else None
             )
-            old, fresh = self._design_for(current, rates), self._design_for(float(estimate), rates)
+            old, fresh = self._design_for(current, rates), self._design_for(estimate, rates)
             new[:n] = bumpless_estimate(old, fresh, new[:n], reference)
-            new[n + 1] = estimate
+            new[n + 1] = beta
+
+        def _in_use(self, state) -> tuple[float, float, float]:
+            """``(alpha, beta, gamma)`` of the design in use."""
+            nominal = self.design.plant.tissue
+            return nominal.alpha, float(state[self._n + 1]), nominal.gamma
 
         def _design_for(
-            self, beta: float, rates: tuple[float, ...] | None = None, boosted: bool = False
+            self,
+            tissue: tuple[float, float, float],
+            rates: tuple[float, ...] | None = None,
+            boosted: bool = False,
         ) -> ActiveObserverDesign:
             # One cache key per design: lru_cache keys f(b) and f(b, None) apart, which made
             # every re-design compute its design twice.
-            return self._cached_design(float(beta), rates, bool(boosted))
+            return self._cached_design(tuple(map(float, tissue)), rates, bool(boosted))
 
         @functools.lru_cache(maxsize=16)  # noqa: B019 (a few designs per system, kept alive)
         def _cached_design(
-            self, beta: float, rates: tuple[float, ...] | None, boosted: bool
+            self,
+            tissue: tuple[float, float, float],
+            rates: tuple[float, ...] | None,
+            boosted: bool,
         ) -> ActiveObserverDesign:
             nominal = self.design.plant.tissue
             plant = self.design.plant
-            if beta != nominal.beta:
-                plant = plant.with_tissue(
-                    KelvinBoltzmann(alpha=nominal.alpha, beta=beta, gamma=nominal.gamma)
-                )
+            if tissue != (nominal.alpha, nominal.beta, nominal.gamma):
+                alpha, beta, gamma = tissue
+                plant = plant.with_tissue(KelvinBoltzmann(alpha=alpha, beta=beta, gamma=gamma))
             disturbance = self.design.disturbance
             if rates is not None and (
                 boosted or rates != tuple(design_rates(self.design)[s] for s in RATE_SOURCES)
@@ -352,16 +376,13 @@ def AobForceController_(T):
 
         @functools.lru_cache(maxsize=16)  # noqa: B019
         def _cached_step(
-            self, beta: float, rates: tuple[float, ...] | None, boosted: bool
+            self,
+            tissue: tuple[float, float, float],
+            rates: tuple[float, ...] | None,
+            boosted: bool,
         ) -> AobStep:
-            design = self._cached_design(beta, rates, boosted)
+            design = self._cached_design(tissue, rates, boosted)
             return self._step if design is self.design else AobStep(design)
-
-        @functools.lru_cache(maxsize=8)  # noqa: B019
-        def _step_for(self, beta: float) -> AobStep:
-            if beta == self.design.plant.stiffness:
-                return self._step
-            return AobStep(self._design_for(beta))
 
         def _calc_control(self, context, output):
             output.SetAtIndex(0, context.get_discrete_state_vector().GetAtIndex(self._n))
