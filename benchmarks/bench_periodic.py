@@ -6,7 +6,10 @@ Runs the heart preset (synthetic heart, ECG rates for the periodic designs) with
 the periodic AOB (known rates, the ECG's RSA tracker moving the rates every sample) and the new
 design (``aob_feedforward``), interleaved so that each repeat sees the same machine load, and
 prints each one's CPU time per simulated second (median over the repeats) and its ratio to the
-paper's AOB in the same repeat. Issue 9's target: the periodic AOB at most 1.5x the paper's.
+paper's AOB in the same repeat (issue 9's target: the periodic AOB at most 1.5x the paper's),
+then the simulation's wall time per 1 ms tick (``AdvanceTo`` only, without the build) against
+the arm alone under the same integrator (the heart preset's RK3), timed in the same repeat
+(issue 12's target: the periodic AOB at most 10x the arm).
 """
 
 from __future__ import annotations
@@ -14,6 +17,8 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+
+from bench_framework_floor import arm_alone
 
 from drake_aob.scenarios.controllers import apply_controller
 from drake_aob.scenarios.experiment import simulate
@@ -28,17 +33,17 @@ CONTROLLERS = (
 )
 
 
-def cpu_per_second(controller: str, rates: str | None, duration: float) -> float:
+def cpu_per_second(controller: str, rates: str | None, duration: float) -> tuple[float, float]:
     """CPU seconds of this process per simulated second (CPU time: less sensitive than wall
-    time to what else the virtual machine runs)."""
+    time to what else the virtual machine runs), and the simulation's wall time per tick, us."""
     scenario = apply_controller(preset("heart"), controller)
     if rates is not None:
         scenario.controller.periodic.rates = rates
     scenario.duration = duration
     scenario.metrics_start = 0.0
     start = time.process_time()
-    simulate(scenario)
-    return (time.process_time() - start) / duration
+    run = simulate(scenario)
+    return (time.process_time() - start) / duration, 1e6 * run.wall_time / (duration * 1e3)
 
 
 def main() -> None:
@@ -49,20 +54,31 @@ def main() -> None:
     cpu_per_second("aob", None, 1.0)  # warm up imports and caches
     costs = {label: [] for label, *_ in CONTROLLERS}
     ratios = {label: [] for label, *_ in CONTROLLERS}
+    ticks = {label: [] for label, *_ in CONTROLLERS}
+    arm = []
+    integrator = preset("heart").simulator.integration_scheme
     for _ in range(arguments.repeats):
+        arm.append(arm_alone(integrator, arguments.duration))
         measured = {
             label: cpu_per_second(name, rates, arguments.duration)
             for label, name, rates in CONTROLLERS
         }
-        for label in measured:
-            costs[label].append(measured[label])
-            ratios[label].append(measured[label] / measured["aob"])
+        for label, (cost, tick) in measured.items():
+            costs[label].append(cost)
+            ratios[label].append(cost / measured["aob"][0])
+            ticks[label].append(tick / arm[-1])
     print(f"heart preset, {arguments.duration:g} s simulated, {arguments.repeats} repeats")
     for label in costs:
         print(
             f"  {label:<20} {1e3 * statistics.median(costs[label]):7.1f} ms CPU per simulated s "
             f"(us per 1 ms tick), x{statistics.median(ratios[label]):.2f} the paper's AOB "
             f"(range {min(ratios[label]):.2f}-{max(ratios[label]):.2f})"
+        )
+    print(f"  arm alone ({integrator}) {statistics.median(arm):.1f} us per tick; per tick:")
+    for label in ticks:
+        print(
+            f"  {label:<20} {statistics.median(ticks[label]):5.1f}x the arm "
+            f"(range {min(ticks[label]):.1f}-{max(ticks[label]):.1f}x; target <= 10x)"
         )
 
 

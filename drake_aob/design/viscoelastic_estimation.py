@@ -123,12 +123,6 @@ class ViscoelasticEstimator:
         """Tissue parameters and motion coefficients: ``3 + 2 * len(motion_frequencies)``."""
         return 3 + 2 * self._frequencies.size
 
-    @property
-    def state_size(self) -> int:
-        """Length of the filter's state vector (see :meth:`initial_state`)."""
-        n = self.num_parameters
-        return n + 2 * n * n + 7
-
     def initial_state(self, deformation: float = 0.0) -> np.ndarray:
         """``[theta; P; I; phi, sigma, psi, x; updated]``: the filters at rest at
         ``deformation``, no tissue parameter updated yet (``updated`` is 1 for each of alpha,
@@ -161,11 +155,6 @@ class ViscoelasticEstimator:
     def parameters(self, state: np.ndarray) -> np.ndarray:
         """The estimated ``[alpha (N s/m), beta (N/m), gamma (s)]``."""
         return self.unpack(state)[0][:3].copy()
-
-    def tissue(self, state: np.ndarray) -> KelvinBoltzmann:
-        """The estimated tissue."""
-        alpha, beta, gamma = (float(value) for value in self.parameters(state))
-        return KelvinBoltzmann(alpha=alpha, beta=beta, gamma=gamma)
 
     def update(self, state: np.ndarray, time: float, deformation: float, force: float):
         """One sample: the new state from the tool's travel (m) and the force (N) at ``time``."""
