@@ -110,6 +110,46 @@ def test_results_are_the_same_on_one_worker_and_on_two():
     assert montecarlo.run_task(jobs[1]) == one[1]
 
 
+def test_a_worker_killed_mid_run_loses_only_its_task_which_runs_again():
+    import os
+    import signal
+    import threading
+    import time
+
+    from dask.distributed import Client, LocalCluster
+
+    distribution = short(montecarlo.load_distribution())
+    specs = montecarlo.draw_runs(distribution, 4, seed=5)
+    jobs = montecarlo.make_jobs(preset("breathing"), distribution, specs)
+    expected = [montecarlo.run_task(job) for job in jobs]
+    with (
+        LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+        Client(cluster) as observer,
+    ):
+        outcome = {}
+        runner = threading.Thread(
+            target=lambda: outcome.update(
+                records=montecarlo.run_on_dask(jobs, scheduler=cluster.scheduler_address)
+            )
+        )
+        runner.start()
+        victim = None
+        deadline = time.monotonic() + 120.0
+        while victim is None and time.monotonic() < deadline:
+            busy = [worker for worker, keys in observer.processing().items() if keys]
+            victim = busy[0] if busy else None
+            time.sleep(0.05)
+        assert victim is not None
+        pid = observer.run(os.getpid, workers=[victim])[victim]
+        os.kill(pid, signal.SIGKILL)  # the nanny starts a new worker; the task is rescheduled
+        runner.join(timeout=300.0)
+        assert not runner.is_alive()
+        assert pid not in observer.run(os.getpid).values()
+    assert outcome["records"] == expected
+
+
 def test_a_run_that_cannot_be_simulated_is_recorded_and_counted_not_raised():
     distribution = dataclasses.replace(
         montecarlo.load_distribution(), duration=1.0, metrics_start=2.0
