@@ -211,3 +211,21 @@ def test_every_logged_row_is_one_consistent_sample():
     # state (before any update) is not a sample.
     np.testing.assert_allclose(np.diff(control_times), 0.01, atol=1e-12)
     assert control_times[0] == pytest.approx(0.009)
+
+
+def test_a_meshcat_run_draws_the_arm_and_the_tissue_and_simulates_the_same_loop():
+    from pydrake.geometry import StartMeshcat
+
+    scenario = preset("breathing")
+    scenario.duration, scenario.metrics_start = 0.3, 0.1
+    meshcat = StartMeshcat()
+    shown = simulate(scenario, meshcat=meshcat)
+    names = {system.get_name() for system in shown.loop.diagram.GetSystems()}
+    assert {"scene_graph", "tissue_surface_visualizer"} <= names
+    assert any("meshcat" in name.lower() for name in names)
+    plain = simulate(scenario)
+    # The visualizer publishes every 1/64 s, off the 1 ms grid: the integrator's steps split
+    # there, which moves the force by about 1e-8 N.
+    np.testing.assert_allclose(
+        shown.signals["contact_force"][1], plain.signals["contact_force"][1], atol=1e-6
+    )

@@ -738,7 +738,7 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
     systems.pop("applied_control_port", None)
     systems.pop("force_port", None)
     if meshcat is not None:
-        _add_visualization(builder, meshcat, disturbance, surface, tip_xy)
+        _add_visualization(builder, meshcat, arm, disturbance, tip_xy)
     diagram = builder.Build()
     diagram.set_name(f"drake_aob_{scenario.name}")
     return ClosedLoop(
@@ -795,12 +795,20 @@ def _add_rate_sources(builder, scenario: Scenario, motion, aob, systems) -> None
     systems["heart_rate_port"] = heart_port
 
 
-def _add_visualization(builder, meshcat, disturbance, surface: float, tip_xy) -> None:
-    from pydrake.visualization import AddDefaultVisualization
+def _add_visualization(builder, meshcat, arm, disturbance, tip_xy) -> None:
+    from pydrake.visualization import ApplyVisualizationConfig, VisualizationConfig
 
     from drake_aob.systems.visualization import TissueSurfaceVisualizer
 
-    AddDefaultVisualization(builder, meshcat)
+    # The plant is named for the arm, not Drake's default "plant" that AddDefaultVisualization
+    # looks up, so it is handed over (the diagram owns the LCM interface it creates).
+    ApplyVisualizationConfig(
+        VisualizationConfig(),
+        builder,
+        plant=arm,
+        scene_graph=builder.GetSubsystemByName("scene_graph"),
+        meshcat=meshcat,
+    )
     visualizer = builder.AddNamedSystem(
         "tissue_surface_visualizer", TissueSurfaceVisualizer(meshcat, tip_xy)
     )
