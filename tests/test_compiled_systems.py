@@ -26,9 +26,11 @@ from drake_aob.systems.symbolic_tissue_contact import (
 )
 from drake_aob.systems.tissue_contact import TissueContactForce
 from drake_aob.tissue.models import (
+    Elastic,
     Fractional,
     HuntCrossley,
     KelvinBoltzmann,
+    KelvinVoigt,
     Maxwell,
     Prony,
 )
@@ -42,12 +44,15 @@ def arm():
 
 
 def contact_outputs(system, arm_state, surface_state, tissue_state) -> np.ndarray:
+    """The outputs and the tissue state's derivative (a stateless law's placeholder: none)."""
     context = system.CreateDefaultContext()
     system.GetInputPort("arm_state").FixValue(context, arm_state)
     system.GetInputPort("surface_state").FixValue(context, surface_state)
-    context.SetContinuousState(tissue_state)
+    if system.num_continuous_states():
+        context.SetContinuousState(tissue_state if len(tissue_state) else [0.0])
     outputs = [system.GetOutputPort(name).Eval(context) for name in CONTACT_OUTPUTS]
-    return np.concatenate([*outputs, system.EvalTimeDerivatives(context).CopyToVector()])
+    derivative = system.EvalTimeDerivatives(context).CopyToVector()[: len(tissue_state)]
+    return np.concatenate([*outputs, derivative])
 
 
 @pytest.mark.parametrize(
@@ -56,12 +61,15 @@ def contact_outputs(system, arm_state, surface_state, tissue_state) -> np.ndarra
         KelvinBoltzmann(34.3, 200.0, 0.024),
         Maxwell(k=300.0, b=10.0),
         Prony(k_inf=100.0, k1=50.0, k2=20.0, tau1=0.05, tau2=5.0),
+        HuntCrossley(k=1000.0, lam=50.0),
+        Elastic(k=300.0),
+        KelvinVoigt(k=300.0, b=5.0),
     ],
     ids=lambda model: model.name,
 )
 def test_symbolic_contact_is_the_python_contact_on_and_off_the_tissue(arm, model):
     symbolic, reference = SymbolicTissueContact(arm, model), TissueContactForce(arm, model)
-    assert symbolic.num_continuous_states() == model.num_states
+    assert symbolic.num_continuous_states() == max(model.num_states, 1)
     rng = np.random.default_rng(0)
     touching = 0
     for _ in range(40):
@@ -71,7 +79,8 @@ def test_symbolic_contact_is_the_python_contact_on_and_off_the_tissue(arm, model
         context = reference.CreateDefaultContext()
         reference.GetInputPort("arm_state").FixValue(context, arm_state)
         reference.GetInputPort("surface_state").FixValue(context, [0.0, 0.0])
-        context.SetContinuousState(np.zeros(model.num_states))
+        if model.num_states:
+            context.SetContinuousState(np.zeros(model.num_states))
         z = reference.GetOutputPort("tool_tip_state").Eval(context)[2]
         surface_state = [z + rng.uniform(-0.01, 0.01), rng.standard_normal()]
         tissue_state = 0.5 * rng.standard_normal(model.num_states)
@@ -102,10 +111,14 @@ def test_symbolic_contact_ports_and_refusals(arm):
     }
     # A C++ diagram: it converts to AutoDiffXd (Drake's linearisation).
     assert system.ToAutoDiffXd().num_continuous_states() == 1
-    for model in (HuntCrossley(k=1000.0, lam=0.0), Fractional(G=150.0, memory_length=0.05)):
-        assert not supports_symbolic_contact(model)
-        with pytest.raises(InvalidParameterError, match="model"):
-            SymbolicTissueContact(arm, model)
+    fractional = Fractional(G=150.0, memory_length=0.05)
+    assert not supports_symbolic_contact(fractional)
+    with pytest.raises(InvalidParameterError, match="model"):
+        SymbolicTissueContact(arm, fractional)
+    # A stateless law carries one constant placeholder state.
+    stateless = SymbolicTissueContact(arm, HuntCrossley(k=1000.0, lam=0.0))
+    assert stateless.num_continuous_states() == 1
+    np.testing.assert_array_equal(stateless.initial_state(0.003), [0.0])
 
 
 def test_sampled_disturbance_is_the_motion_at_every_sample_and_close_between():
@@ -150,13 +163,22 @@ def test_sampled_sensor_reads_what_the_python_sensor_reads_at_every_tick():
     )
 
 
-@pytest.mark.parametrize("name", ["breathing", "heart"])
-def test_a_compiled_closed_loop_gives_the_python_loops_metrics(name):
+@pytest.mark.parametrize(
+    ("name", "tissue"),
+    [
+        ("breathing", None),
+        ("heart", None),
+        ("breathing", ("hunt_crossley", {"k": 2000.0, "lambda": 20.0, "n": 1.2})),
+    ],
+)
+def test_a_compiled_closed_loop_gives_the_python_loops_metrics(name, tissue):
     runs = {}
     for implementation in ("python", "compiled"):
         scenario = preset(name)
         scenario.duration, scenario.metrics_start = 3.0, 1.0
         scenario.implementation = implementation
+        if tissue is not None:
+            scenario.tissue.model, scenario.tissue.parameters = tissue
         runs[implementation] = experiment.simulate(scenario)
     loop = build_closed_loop(runs["compiled"].scenario)
     assert isinstance(loop.systems["tissue"], SymbolicTissueContact)

@@ -333,7 +333,7 @@ class Scenario:
         faults: injected faults, each ``NAME[:key=value,...]`` (:mod:`drake_aob.faults`).
         simulator: Drake's integrator settings.
         implementation: ``"compiled"`` (default): Drake's C++ systems carry the parts whose
-            math allows it (the contact of a homogeneous tissue with a continuous state, the
+            math allows it (the contact of a homogeneous, non-fractional tissue, the
             surface motion, the sensor noise), from the same models; ``"python"``: every part
             is its readable Python LeafSystem (the reference the compiled parts are tested
             against).

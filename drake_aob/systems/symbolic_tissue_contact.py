@@ -2,10 +2,10 @@
 
 :class:`~drake_aob.systems.tissue_contact.TissueContactForce` is the readable reference and
 takes any model, stiffness map and schedule. The contact runs at every integrator stage, so in
-Python it is one of the largest costs per tick; for a tissue with a continuous state (KB,
-Maxwell, Prony) on a homogeneous, unchanging tissue the same law (the model's own methods, the
-same :func:`~drake_aob.tissue.contact.unilateral_contact`) and the tool-tip kinematics of the
-plant (``plant.ToSymbolic()``) become expressions that Drake evaluates in C++.
+Python it is one of the largest costs per tick; for a homogeneous, unchanging tissue of any
+model but the fractional one the same law (the model's own methods, the same
+:func:`~drake_aob.tissue.contact.unilateral_contact`) and the tool-tip kinematics of the plant
+(``plant.ToSymbolic()``) become expressions that Drake evaluates in C++.
 """
 
 from __future__ import annotations
@@ -27,12 +27,9 @@ OUTPUTS = (("contact_force", 1), ("generalized_contact_force", 3), ("tool_tip_st
 
 
 def supports_symbolic_contact(model: TissueModel) -> bool:
-    """Whether :class:`SymbolicTissueContact` can carry ``model``: one with a continuous state.
-
-    A stateless law would leave the symbolic system without state, which aborts in a diagram
-    with continuous state (pydrake 1.51); the fractional law keeps a discrete history.
-    """
-    return model.num_states > 0 and not isinstance(model, Fractional)
+    """Whether :class:`SymbolicTissueContact` can carry ``model``: every model but the
+    fractional one, whose law keeps a discrete history."""
+    return not isinstance(model, Fractional)
 
 
 class SymbolicTissueContact(Diagram):
@@ -45,7 +42,9 @@ class SymbolicTissueContact(Diagram):
     Input ports:   arm_state [q; v] (rad, rad/s), surface_state [z_s; z_s'] (m, m/s)
     Output ports:  contact_force f (N, >= 0), generalized_contact_force J^T F_Eo_W (N m),
                    tool_tip_state [p_WoEo_W; v_WEo_W] (m, m/s), deformation (m)
-    State:         continuous, the model's state
+    State:         continuous, the model's state; for a stateless law (elastic,
+                   Kelvin-Voigt, Hunt-Crossley) one constant placeholder: a symbolic system
+                   without state aborts in a diagram with continuous state (pydrake 1.51)
 
     Args:
         plant: the finalized arm plant (float), with three velocities.
@@ -55,14 +54,12 @@ class SymbolicTissueContact(Diagram):
     def __init__(self, plant: MultibodyPlant, model: TissueModel) -> None:
         super().__init__()
         if not supports_symbolic_contact(model):
-            raise InvalidParameterError(
-                "model", model.name, "a model with a continuous state (KB, Maxwell, Prony)"
-            )
+            raise InvalidParameterError("model", model.name, "a model without a discrete history")
         self.model = model
         num_states = plant.num_multibody_states()
         arm_state = MakeVectorVariable(num_states, "x")
         surface_state = MakeVectorVariable(2, "s")
-        state = MakeVectorVariable(model.num_states, "w")
+        state = MakeVectorVariable(max(model.num_states, 1), "w")
 
         # numpy's object-array products of Expressions raise spurious 'invalid value' warnings.
         with np.errstate(invalid="ignore"):
@@ -81,9 +78,11 @@ class SymbolicTissueContact(Diagram):
                 model,
                 surface_state[0] - p_WoEo_W[2],
                 surface_state[1] - v_WEo_W[2],
-                state,
+                state[: model.num_states],
                 where=if_then_else,
             )
+            if not model.num_states:
+                derivative = [0.0 * state[0]]  # the placeholder stays where it starts
             output = np.concatenate(
                 [[force], jacobian[2] * force, p_WoEo_W, v_WEo_W, [deformation]]
             )
@@ -111,5 +110,5 @@ class SymbolicTissueContact(Diagram):
         self.set_name("tissue_contact")
 
     def initial_state(self, deformation: float = 0.0) -> np.ndarray:
-        """The tissue state at rest under a held ``deformation`` (m)."""
-        return np.asarray(self.model.rest_state(deformation), dtype=float)
+        """The tissue state at rest under a held ``deformation`` (m) (the placeholder: 0)."""
+        return np.asarray(self.model.rest_state(deformation) or [0.0], dtype=float)
