@@ -91,6 +91,7 @@ def test_simulate_text_output_and_controller_off(run_cli, tmp_path):
         (["heart", "--speed", "2"], "--speed"),
         (["heart", "--controller", "aob_periodic", "--heart-rate", "0"], "--heart-rate"),
         (["heart", "--heart-rate", "1.2"], "--controller aob_periodic"),
+        (["heart", "--motion", "realistic", "--estimate-tissue"], "estimator.parameters"),
     ],
 )
 def test_bad_simulate_input_is_one_line_and_exit_code_2(run_cli, argv, message):
@@ -239,3 +240,28 @@ def test_a_bad_scenario_file_is_one_line_before_anything_runs(run_cli, tmp_path,
 def test_version(run_cli):
     code, out, _ = run_cli("--version")
     assert code == 0 and out.startswith("drake-aob 0.")
+
+
+@pytest.mark.parametrize(
+    ("text", "field"),
+    [
+        ("implementation: fast\n", "implementation"),
+        ("estimator: {enabled: true, parameters: everything}\n", "estimator.parameters"),
+    ],
+)
+def test_bad_scenario_choices_name_their_field(run_cli, tmp_path, text, field):
+    path = tmp_path / "scenario.yaml"
+    path.write_text(text)
+    code, out, err = run_cli("simulate", "breathing", "--scenario", str(path))
+    assert code == 2 and out == "" and err.count("\n") == 1
+    assert f"{field}=" in err and "scenario.yaml" in err
+
+
+def test_the_tissue_estimate_is_printed_and_in_the_json(run_cli):
+    code, out, _ = run_cli("simulate", "static", "--duration", "4", "--estimate-tissue")
+    assert code == 0
+    assert "final tissue estimate" in out and "excitation (last window)" in out
+    code, out, _ = run_cli("simulate", "static", "--duration", "4", "--estimate-tissue", "--json")
+    metrics = json.loads(out)
+    assert set(metrics["tissue_estimate_final"]) == {"alpha", "beta", "gamma"}
+    assert metrics["tissue_estimate_final"]["beta"] == pytest.approx(200.0, rel=0.02)
