@@ -74,7 +74,9 @@ def test_without_excitation_alpha_and_gamma_hold_and_say_so():
 
 def test_the_surface_motion_is_separated_where_beta_alone_swings():
     time = np.arange(0.0, 20.0, T)
-    surface = 0.005 * np.sin(2 * np.pi * 0.2 * time)
+    # The surface's displacement since first contact: its mean is not where contact began.
+    angle = 2 * np.pi * 0.2 * time
+    surface = 0.004 * (np.cos(angle) - 1.0) + 0.003 * np.sin(angle)
     travel = loading(20.0, steps=False) + 0.9 * surface  # the tool follows 90 % of the motion
     force = noisy_force(DESIGN, travel - 0.9 * surface + surface)
     estimator = ViscoelasticEstimator(DESIGN, T, motion_frequencies=[0.2])

@@ -6,20 +6,23 @@ other two as further work. Filtered by ``1 / (gamma s + 1)`` the KB law reads
     f = beta phi + alpha psi,   phi = x / (gamma s + 1),   psi = (x - phi) / gamma
 
 which is linear in alpha and beta and not in gamma. An extended Kalman filter tracks
-``theta = [alpha, beta, gamma, c]`` as random walks, with the force as its measurement:
+``theta = [alpha, beta, gamma]`` (and, on moving tissue, the surface's coefficients) as random
+walks, with the force as its measurement:
 
-    y_k = beta phi_k + alpha psi_k + c . b(t_k) + eta_k,
-    h_k = [psi_k, phi_k, sigma_k (beta - alpha / gamma) - alpha psi_k / gamma, b(t_k)]
+    y_k = beta phi_k + alpha psi_k + eta_k,
+    h_k = [psi_k, phi_k, sigma_k (beta - alpha / gamma) - alpha psi_k / gamma]
 
 where ``sigma = d phi / d gamma = -psi / (gamma s + 1)`` (differentiate
 ``gamma phi' + phi = x``) is run through the same exact first-order-hold filter as ``phi``.
 
 **Moving tissue.** The robot knows the tool's travel from the height where it first touched the
-tissue, not the tissue's deformation: on a surface that moves, ``x = travel + (z_s - z_0)``. The
-surface term reaches the force through the same linear law, so for a periodic surface of known
-rates it is a sum of sinusoids at the motion's harmonics: the nuisance coefficients ``c`` on the
-basis ``b(t) = [cos w_i t, sin w_i t]`` carry it, and the tissue parameters are estimated only
-from what the tool does beyond the motion (the approach, steps of the desired force).
+tissue, not the tissue's deformation: on a surface that moves, ``x = travel + (z_s - z_s(0))``.
+For a periodic surface of known rates, ``z_s - z_s(0) = sum_i a_i (cos w_i t - 1) + b_i sin w_i t``
+(the ``- 1``: the surface at first contact is where the travel is measured from, so its mean is
+not): the filter also estimates the surface's coefficients ``a_i, b_i`` (in m), runs each basis
+signal through the same filters as the travel, and the tissue parameters are estimated from the
+deformation they give. What the tool does beyond the motion (the approach, steps of the desired
+force) identifies alpha and gamma; the static load, with the surface's mean, identifies beta.
 
 **Excitation.** What the data say about each parameter is measured on a sliding window: the
 information ``I_k = lambda I_{k-1} + h_k h_k^T / R`` (``lambda = 1 - T / window``) gives the
@@ -64,8 +67,10 @@ class ViscoelasticEstimator:
         Initial standard deviation of each tissue parameter, relative to its nominal value.
     motion_frequencies : sequence of float
         Hz: the harmonics of a periodic surface motion (empty on static tissue).
-    nuisance_variance : float
-        Random-walk variance of each motion coefficient per sample, N^2.
+    surface_variance : float
+        Random-walk variance of each surface coefficient per sample, m^2.
+    initial_surface_std : float
+        Initial standard deviation of each surface coefficient, m.
     excitation_window : float
         s: the sliding window of the excitation measure.
     excitation_threshold : float
@@ -81,7 +86,8 @@ class ViscoelasticEstimator:
     measurement_variance: float = 4e-4
     initial_relative_std: float = 0.3
     motion_frequencies: Sequence[float] = ()
-    nuisance_variance: float = 1e-8
+    surface_variance: float = 1e-13
+    initial_surface_std: float = 0.005
     excitation_window: float = 1.0
     excitation_threshold: float = 0.15
     excitation_every: int = 10
@@ -96,7 +102,8 @@ class ViscoelasticEstimator:
         require_non_negative("process_variance", self.process_variance, "(relative)^2")
         require_positive("measurement_variance", self.measurement_variance, "N^2")
         require_positive("initial_relative_std", self.initial_relative_std, "")
-        require_non_negative("nuisance_variance", self.nuisance_variance, "N^2")
+        require_non_negative("surface_variance", self.surface_variance, "m^2")
+        require_positive("initial_surface_std", self.initial_surface_std, "m")
         if not self.excitation_window > 2.0 * self.sample_period:
             raise InvalidParameterError(
                 "excitation_window", self.excitation_window, "> two samples, s"
@@ -113,32 +120,37 @@ class ViscoelasticEstimator:
         variances = np.concatenate(
             [
                 self.process_variance * self._nominal_vector() ** 2,
-                np.full(2 * frequencies.size, self.nuisance_variance),
+                np.full(2 * frequencies.size, self.surface_variance),
             ]
         )
         object.__setattr__(self, "_process_variances", variances)
 
     @property
     def num_parameters(self) -> int:
-        """Tissue parameters and motion coefficients: ``3 + 2 * len(motion_frequencies)``."""
+        """Tissue parameters and surface coefficients: ``3 + 2 * len(motion_frequencies)``."""
         return 3 + 2 * self._frequencies.size
 
     def initial_state(self, deformation: float = 0.0) -> np.ndarray:
-        """``[theta; P; I; phi, sigma, psi, x; updated]``: the filters at rest at
-        ``deformation``, no tissue parameter updated yet (``updated`` is 1 for each of alpha,
-        beta, gamma while the window supports updating it)."""
+        """``[theta; P; I; filters; updated]``: the filters at rest at ``deformation``, no tissue
+        parameter updated yet (``updated`` is 1 for each of alpha, beta, gamma while the window
+        supports updating it). ``filters`` holds, for the travel and each surface basis signal,
+        ``phi``, ``sigma``, the last ``psi`` and the last input."""
         n = self.num_parameters
         nominal = self._nominal_vector()
         theta = np.concatenate([nominal, np.zeros(n - 3)])
         spread = np.concatenate(
-            [self.initial_relative_std * nominal, np.ones(n - 3)]  # motion terms ~ 1 N
+            [self.initial_relative_std * nominal, np.full(n - 3, self.initial_surface_std)]
         )
-        filters = [deformation, 0.0, 0.0, deformation, 0.0, 0.0, 0.0]
-        return np.concatenate([theta, np.diag(spread**2).ravel(), np.zeros(n * n), filters])
+        signals = np.zeros(n - 2)  # the travel, then the surface's basis signals (0 at t = 0)
+        signals[0] = deformation
+        filters = np.concatenate([signals, np.zeros(2 * signals.size), signals])
+        return np.concatenate(
+            [theta, np.diag(spread**2).ravel(), np.zeros(n * n), filters, np.zeros(3)]
+        )
 
     def unpack(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """``(theta, P, I, filters)`` views of a state vector (``theta``: alpha, beta,
-        gamma and the motion coefficients; ``filters``: phi, sigma, psi, x and the
+        """``(theta, P, I, filters)`` views of a state vector (``theta``: alpha, beta, gamma and
+        the surface coefficients; ``filters``: phi, sigma, psi, input of each signal, then the
         three update flags)."""
         n = self.num_parameters
         theta = state[:n]
@@ -160,18 +172,22 @@ class ViscoelasticEstimator:
         """One sample: the new state from the tool's travel (m) and the force (N) at ``time``."""
         theta, covariance, information, filters = self.unpack(np.asarray(state, dtype=float))
         theta = theta.copy()
-        phi, sigma, psi_previous, x_previous = filters[:4]
-        updated = filters[4:]
+        count = self.num_parameters - 2  # the travel and the surface's basis signals
+        phi, sigma, psi_previous, previous = filters[: 4 * count].reshape(4, count)
+        updated = filters[4 * count :]
         alpha, beta, gamma = theta[:3].tolist()
         a, b0, b1 = first_order_hold_coefficients(0.0, 1.0, gamma, self.sample_period)
-        phi = a * phi + b0 * deformation + b1 * x_previous
-        psi = (deformation - phi) / gamma
-        sigma = a * sigma - b0 * psi - b1 * psi_previous
         angles = 2.0 * math.pi * self._frequencies * time
-        basis = np.concatenate([np.cos(angles), np.sin(angles)])
-        gamma_sensitivity = sigma * (beta - alpha / gamma) - alpha * psi / gamma
-        h = np.concatenate([[psi, phi, gamma_sensitivity], basis])
-        predicted = beta * phi + alpha * psi + theta[3:] @ basis
+        signals = np.concatenate([[deformation], np.cos(angles) - 1.0, np.sin(angles)])
+        phi = a * phi + b0 * signals + b1 * previous
+        psi = (signals - phi) / gamma
+        sigma = a * sigma - b0 * psi - b1 * psi_previous
+        # The deformation is the travel plus the surface: weights 1 and the coefficients.
+        weights = np.concatenate([[1.0], theta[3:]])
+        phi_x, psi_x, sigma_x = weights @ phi, weights @ psi, weights @ sigma
+        gamma_sensitivity = sigma_x * (beta - alpha / gamma) - alpha * psi_x / gamma
+        h = np.concatenate([[psi_x, phi_x, gamma_sensitivity], beta * phi[1:] + alpha * psi[1:]])
+        predicted = beta * phi_x + alpha * psi_x
 
         R = self.measurement_variance
         forgetting = 1.0 - self.sample_period / self.excitation_window
@@ -200,7 +216,10 @@ class ViscoelasticEstimator:
                 theta,
                 covariance.ravel(),
                 information.ravel(),
-                [phi, sigma, psi, deformation],
+                phi,
+                sigma,
+                psi,
+                signals,
                 updated,
             ]
         )
@@ -211,7 +230,9 @@ class ViscoelasticEstimator:
     def _relative_std(self, theta: np.ndarray, information: np.ndarray) -> np.ndarray:
         # A tiny prior (1e-9 of the nominal precision) keeps the window's matrix invertible
         # before the data say anything: without data the result is far above any threshold.
-        scale = np.concatenate([self._nominal_vector(), np.ones(self.num_parameters - 3)])
+        scale = np.concatenate(
+            [self._nominal_vector(), np.full(self.num_parameters - 3, self.initial_surface_std)]
+        )
         regularised = information + np.diag(1e-9 / scale**2)
         variances = np.diag(np.linalg.inv(regularised))[:3]
         return np.sqrt(np.maximum(variances, 0.0)) / np.abs(theta[:3])
