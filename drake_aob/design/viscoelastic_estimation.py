@@ -92,7 +92,7 @@ class ViscoelasticEstimator:
     excitation_threshold: float = 0.15
     excitation_every: int = 10
     _frequencies: np.ndarray = field(init=False, repr=False)
-    _process_variances: np.ndarray = field(init=False, repr=False)
+    _process_covariance: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.nominal, KelvinBoltzmann):
@@ -123,7 +123,7 @@ class ViscoelasticEstimator:
                 np.full(2 * frequencies.size, self.surface_variance),
             ]
         )
-        object.__setattr__(self, "_process_variances", variances)
+        object.__setattr__(self, "_process_covariance", np.diag(variances))
 
     @property
     def num_parameters(self) -> int:
@@ -196,7 +196,7 @@ class ViscoelasticEstimator:
             relative_std = self._relative_std(theta, information)
             updated = (relative_std < self.excitation_threshold).astype(float)
 
-        prior = covariance + np.diag(self._process_variances)
+        prior = covariance + self._process_covariance
         spread = prior @ h
         innovation_variance = h @ spread + R
         gain = spread / innovation_variance

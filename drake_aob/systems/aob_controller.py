@@ -252,11 +252,7 @@ def AobForceController_(T):
             elif self.retune is not None:
                 self._periodic_update(context, state, new, y, r)
             else:
-                step = (
-                    self._step
-                    if self._redesign_every is None
-                    else self._cached_step(self._in_use(state), None, False)
-                )
+                step = self._step if self._redesign_every is None else self._step_for(state[n + 1])
                 new[: n + 1] = step(state[: n + 1], y, r)
             if self._redesign_every is not None:
                 self._maybe_redesign(context, new, r)
@@ -293,7 +289,7 @@ def AobForceController_(T):
                 if drift > self.retune.boost_threshold:
                     new[boost] = time + self.retune.boost_duration
             key = (
-                self._in_use(state),
+                float(state[n + 1]),
                 tuple(float(g) for g in gain_rates),
                 bool(time < new[boost]),
             )
@@ -317,49 +313,38 @@ def AobForceController_(T):
             if sample % self._redesign_every:
                 return
             n = self._n
-            current = self._in_use(new)
-            beta = float(self._stiffness_estimate.Eval(context)[0])
-            estimate = (current[0], beta, current[2])
-            moved = abs(beta - current[1]) > self.redesign.deadband * current[1]
+            estimate = self._stiffness_estimate.Eval(context)[0]
+            current = new[n + 1]
             nominal, factor = self.design.plant.stiffness, self.redesign.trusted_factor
-            if not (moved and nominal / factor <= beta <= nominal * factor):
+            trusted = nominal / factor <= estimate <= nominal * factor
+            if not (abs(estimate - current) > self.redesign.deadband * current and trusted):
                 return
             rates = (
                 tuple(float(g) for g in new[n + 2 : n + 2 + len(RATE_SOURCES)])
                 if self.retune is not None
                 else None
             )
-            old, fresh = self._design_for(current, rates), self._design_for(estimate, rates)
+            old, fresh = self._design_for(current, rates), self._design_for(float(estimate), rates)
             new[:n] = bumpless_estimate(old, fresh, new[:n], reference)
-            new[n + 1] = beta
-
-        def _in_use(self, state) -> tuple[float, float, float]:
-            """``(alpha, beta, gamma)`` of the design in use."""
-            nominal = self.design.plant.tissue
-            return nominal.alpha, float(state[self._n + 1]), nominal.gamma
+            new[n + 1] = estimate
 
         def _design_for(
-            self,
-            tissue: tuple[float, float, float],
-            rates: tuple[float, ...] | None = None,
-            boosted: bool = False,
+            self, beta: float, rates: tuple[float, ...] | None = None, boosted: bool = False
         ) -> ActiveObserverDesign:
             # One cache key per design: lru_cache keys f(b) and f(b, None) apart, which made
             # every re-design compute its design twice.
-            return self._cached_design(tuple(map(float, tissue)), rates, bool(boosted))
+            return self._cached_design(float(beta), rates, bool(boosted))
 
         @functools.lru_cache(maxsize=16)  # noqa: B019 (a few designs per system, kept alive)
         def _cached_design(
-            self,
-            tissue: tuple[float, float, float],
-            rates: tuple[float, ...] | None,
-            boosted: bool,
+            self, beta: float, rates: tuple[float, ...] | None, boosted: bool
         ) -> ActiveObserverDesign:
             nominal = self.design.plant.tissue
             plant = self.design.plant
-            if tissue != (nominal.alpha, nominal.beta, nominal.gamma):
-                alpha, beta, gamma = tissue
-                plant = plant.with_tissue(KelvinBoltzmann(alpha=alpha, beta=beta, gamma=gamma))
+            if beta != nominal.beta:
+                plant = plant.with_tissue(
+                    KelvinBoltzmann(alpha=nominal.alpha, beta=beta, gamma=nominal.gamma)
+                )
             disturbance = self.design.disturbance
             if rates is not None and (
                 boosted or rates != tuple(design_rates(self.design)[s] for s in RATE_SOURCES)
@@ -376,13 +361,16 @@ def AobForceController_(T):
 
         @functools.lru_cache(maxsize=16)  # noqa: B019
         def _cached_step(
-            self,
-            tissue: tuple[float, float, float],
-            rates: tuple[float, ...] | None,
-            boosted: bool,
+            self, beta: float, rates: tuple[float, ...] | None, boosted: bool
         ) -> AobStep:
-            design = self._cached_design(tissue, rates, boosted)
+            design = self._cached_design(beta, rates, boosted)
             return self._step if design is self.design else AobStep(design)
+
+        @functools.lru_cache(maxsize=8)  # noqa: B019
+        def _step_for(self, beta: float) -> AobStep:
+            if beta == self.design.plant.stiffness:
+                return self._step
+            return AobStep(self._design_for(beta))
 
         def _calc_control(self, context, output):
             output.SetAtIndex(0, context.get_discrete_state_vector().GetAtIndex(self._n))

@@ -23,7 +23,12 @@ from drake_aob.tissue.contact import unilateral_contact
 from drake_aob.tissue.models import Fractional, TissueModel
 
 #: Output blocks of the symbolic system, in order: name and size.
-OUTPUTS = (("contact_force", 1), ("generalized_contact_force", 3), ("tool_tip_state", 6))
+OUTPUTS = (
+    ("contact_force", 1),
+    ("generalized_contact_force", 3),
+    ("tool_tip_state", 6),
+    ("deformation", 1),
+)
 
 
 def supports_symbolic_contact(model: TissueModel) -> bool:
@@ -98,13 +103,13 @@ class SymbolicTissueContact(Diagram):
                 output=output,
             ),
         )
-        sizes = [size for _, size in OUTPUTS] + [1]
+        sizes = [size for _, size in OUTPUTS]
         outputs = builder.AddNamedSystem("contact_outputs", Demultiplexer(sizes))
         builder.Connect(inputs.get_output_port(), law.get_input_port())
         builder.Connect(law.get_output_port(), outputs.get_input_port())
         builder.ExportInput(inputs.get_input_port(0), "arm_state")
         builder.ExportInput(inputs.get_input_port(1), "surface_state")
-        for index, name in enumerate([name for name, _ in OUTPUTS] + ["deformation"]):
+        for index, (name, _) in enumerate(OUTPUTS):
             builder.ExportOutput(outputs.get_output_port(index), name)
         builder.BuildInto(self)
         self.set_name("tissue_contact")
