@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
-from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces_
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_aob.errors import InvalidParameterError
@@ -38,17 +38,6 @@ def add_probe_arm(
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base"))
     plant.Finalize()
     return plant
-
-
-def joint_damping(plant: MultibodyPlant) -> np.ndarray:
-    """Viscous damping of each generalized velocity (N m s/rad), from the URDF."""
-    damping = np.zeros(plant.num_velocities())
-    for index in plant.GetJointIndices():
-        joint = plant.get_joint(index)
-        if joint.num_velocities():
-            start = joint.velocity_start()
-            damping[start : start + joint.num_velocities()] = joint.default_damping_vector()
-    return damping
 
 
 def solve_tool_tip_position(
@@ -91,6 +80,8 @@ class ArmKinematics:
         self.world = plant.world_frame()
         self.origin = np.zeros(3)
         self.num_positions = plant.num_positions()
+        self._force_elements = MultibodyForces_[type(self.context.get_time())](plant)
+        self._zero_acceleration = np.zeros(plant.num_velocities())
 
     def tool_tip(self, arm_state):
         """``(p_WoEo_W, v_WEo_W, Jv_WEo_W)`` at ``arm_state``, loaded into the scratch context."""
@@ -108,3 +99,34 @@ class ArmKinematics:
         return self.plant.CalcBiasTranslationalAcceleration(
             self.context, JacobianWrtVariable.kV, self.frame, self.origin, self.world, self.world
         )[:, 0]
+
+    def operational_space_terms(self, arm_state):
+        """The terms of an operational-space law at ``arm_state``, as (nested) Python lists.
+
+        Returns ``(p_WoEo_W, Jv_WEo_W, Jdot_v, M, tau_bias)``: the tool-tip position (m), its
+        translational Jacobian (rows x, y, z), the bias acceleration ``Jdot v`` (m/s^2), the mass
+        matrix and ``tau_bias = C v - tau_g + D v`` (N m): the torque that gives zero joint
+        acceleration, the plant's own force elements (gravity, joint damping) included.
+        Lists because the law's arithmetic on three joints is scalar Python, several times
+        cheaper than numpy's per-call overhead at this size.
+        """
+        plant, context, frame, world = self.plant, self.context, self.frame, self.world
+        plant.SetPositionsAndVelocities(context, arm_state)
+        jacobian = plant.CalcJacobianTranslationalVelocity(
+            context, JacobianWrtVariable.kV, frame, self.origin, world, world
+        )
+        p_WoEo_W = plant.CalcPointsPositions(context, frame, self.origin, world)
+        bias_acceleration = plant.CalcBiasTranslationalAcceleration(
+            context, JacobianWrtVariable.kV, frame, self.origin, world, world
+        )
+        plant.CalcForceElementsContribution(context, self._force_elements)
+        tau_bias = plant.CalcInverseDynamics(
+            context, self._zero_acceleration, self._force_elements
+        )
+        return (
+            p_WoEo_W[:, 0].tolist(),
+            jacobian.tolist(),
+            bias_acceleration[:, 0].tolist(),
+            plant.CalcMassMatrix(context).tolist(),
+            tau_bias.tolist(),
+        )

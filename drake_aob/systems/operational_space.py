@@ -6,39 +6,32 @@ import math
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
-from pydrake.math import inv
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from drake_aob.errors import InvalidParameterError, require_non_negative
-from drake_aob.systems.arm import ArmKinematics, joint_damping
+from drake_aob.systems.arm import ArmKinematics
 
 #: The z axis modes: force control takes the controller's u; position holds a height.
 AXIS_MODES = ("force", "position")
 
 
-def _inverse(matrix):
-    """Inverse of the square tool-tip Jacobian, for float or AutoDiffXd entries.
+def _inverse(matrix: list[list]) -> list[list]:
+    """Inverse of a 3x3 matrix (nested lists of float or AutoDiffXd) by its adjugate."""
+    (a, b, c), (d, e, f), (g, h, i) = matrix
+    adjugate = [
+        [e * i - f * h, c * h - b * i, b * f - c * e],
+        [f * g - d * i, a * i - c * g, c * d - a * f],
+        [d * h - e * g, b * g - a * h, a * e - b * d],
+    ]
+    determinant = a * adjugate[0][0] + b * adjugate[1][0] + c * adjugate[2][0]
+    return [[entry / determinant for entry in row] for row in adjugate]
 
-    For a float 3x3 matrix the adjugate formula in plain Python floats: several times cheaper
-    than a LAPACK call from Python at this size, and this runs every control period.
-    """
-    if matrix.dtype == object or matrix.shape != (3, 3):
-        return inv(matrix)
-    (a, b, c), (d, e, f), (g, h, i) = matrix.tolist()
-    cofactors = (
-        e * i - f * h,
-        c * h - b * i,
-        b * f - c * e,
-        f * g - d * i,
-        a * i - c * g,
-        c * d - a * f,
-        d * h - e * g,
-        b * g - a * h,
-        a * e - b * d,
-    )
-    determinant = a * cofactors[0] + b * cofactors[3] + c * cofactors[6]
-    return np.array(cofactors).reshape(3, 3) / determinant
+
+def _times(matrix: list[list], vector: list) -> list:
+    """``matrix @ vector`` for a 3-column matrix, on Python lists."""
+    x, y, z = vector
+    return [a * x + b * y + c * z for a, b, c in matrix]
 
 
 # float and AutoDiffXd only: the arithmetic is not symbolic (Expression is not offered).
@@ -106,17 +99,22 @@ def OperationalSpaceController_(T):
             if axis_mode not in AXIS_MODES:
                 raise InvalidParameterError("axis_mode", axis_mode, f"one of {AXIS_MODES}")
             self._source_plant = plant
+            if plant.num_velocities() != 3:
+                raise InvalidParameterError(
+                    "arm joints", plant.num_velocities(), "3 (a square tool-tip Jacobian)"
+                )
             self._kinematics = ArmKinematics(plant if T is float else plant.ToScalarType[T]())
-            self._damping = joint_damping(plant)
             self.velocity_gain = require_non_negative("kv", velocity_gain, "1/s")
             self.hold_position = np.asarray(hold_position, dtype=float)
+            self._hold = self.hold_position.tolist()
             self.position_gain = position_gain
             self.damping_gain = damping_gain
             self.axis_mode = axis_mode
             self.update_period = update_period
             self.command_limit = command_limit
-            self._effort_limits = np.asarray(plant.GetEffortUpperLimits(), dtype=float)
-            self._velocity_limits = np.asarray(plant.GetVelocityUpperLimits(), dtype=float)
+            # Python floats: the law's scalar arithmetic is several times faster on them.
+            self._effort_limits = np.asarray(plant.GetEffortUpperLimits(), float).tolist()
+            self._velocity_limits = np.asarray(plant.GetVelocityUpperLimits(), float).tolist()
             nv = plant.num_velocities()
             self._arm_state = self.DeclareVectorInputPort("arm_state", plant.num_multibody_states())
             self._force_command = self.DeclareVectorInputPort("force_command", 1)
@@ -154,46 +152,45 @@ def OperationalSpaceController_(T):
         def affine_law(self, arm_state, measured_force):
             """``(tau_0, b)`` with ``tau = tau_0 + b u`` at this arm state and measured force."""
             tau_0, b, _, _ = self._law(arm_state, measured_force)
-            return tau_0, b
+            return np.array(tau_0), np.array(b)
 
         def _law(self, arm_state, measured_force):
             """``(tau_0, b, qdd_0, qdd_b)``: the torque and the joint acceleration it gives,
-            each affine in ``u``."""
-            p, tip_velocity, J = self._kinematics.tool_tip(arm_state)
-            Jdot_v = self._kinematics.bias_acceleration()
-            plant, context = self._kinematics.plant, self._kinematics.context
-            v = arm_state[self._kinematics.num_positions :]
-            error = self.hold_position - p
-            a_des = self.position_gain * error - self.damping_gain * tip_velocity
-            M = plant.CalcMassMatrix(context)
-            bias = (
-                plant.CalcBiasTerm(context)
-                - plant.CalcGravityGeneralizedForces(context)
-                + self._damping * v
-                - J[2] * measured_force
-            )
+            each affine in ``u``, as lists (of float or AutoDiffXd: the same arithmetic)."""
+            p, J, Jdot_v, M, tau_bias = self._kinematics.operational_space_terms(arm_state)
+            v = arm_state[self._kinematics.num_positions :].tolist()
+            tip_velocity = _times(J, v)
+            kp, kd = self.position_gain, self.damping_gain
+            a_des = [
+                kp * (hold - position) - kd * velocity
+                for hold, position, velocity in zip(self._hold, p, tip_velocity, strict=True)
+            ]
             J_inverse = _inverse(J)
             if self.axis_mode == "force":
                 a_des[2] = -self.velocity_gain * tip_velocity[2]
                 # The command enters as a_des_z = -u: its joint acceleration is -J^-1 e_z.
-                qdd_b = -J_inverse[:, 2]
+                qdd_b = [-row[2] for row in J_inverse]
             else:
-                qdd_b = 0.0 * J_inverse[:, 2]
-            qdd_0 = J_inverse @ (a_des - Jdot_v)
-            return M @ qdd_0 + bias, M @ qdd_b, qdd_0, qdd_b
+                qdd_b = [0.0 * row[2] for row in J_inverse]
+            qdd_0 = _times(J_inverse, [a - bias for a, bias in zip(a_des, Jdot_v, strict=True)])
+            # The measured contact force, fed forward: J^T F_hat_Eo_W with F along z.
+            tau_0 = [
+                inertial + bias - along_z * measured_force
+                for inertial, bias, along_z in zip(_times(M, qdd_0), tau_bias, J[2], strict=True)
+            ]
+            return tau_0, _times(M, qdd_b), qdd_0, qdd_b
 
         def command_bounds(self, tau_0, b, v=None, qdd_0=None, qdd_b=None) -> tuple[float, float]:
             """The commands whose torques ``tau_0 + b u`` keep every joint's effort limit and,
             given the joint speeds ``v`` and accelerations ``qdd_0 + qdd_b u``, every joint's
             speed limit one sample ahead."""
             low, high = -self.command_limit, self.command_limit
-            # Python floats: the scalar arithmetic below is several times faster on them.
-            values, gains, limits = tau_0.tolist(), b.tolist(), self._effort_limits.tolist()
+            values, gains, limits = list(tau_0), list(b), self._effort_limits
             if v is not None and self.update_period is not None:
                 period = self.update_period
-                values += (v + period * qdd_0).tolist()
-                gains += (period * qdd_b).tolist()
-                limits += self._velocity_limits.tolist()
+                values += [speed + period * qdd for speed, qdd in zip(v, qdd_0, strict=True)]
+                gains += [period * qdd for qdd in qdd_b]
+                limits = limits + self._velocity_limits
             for value, gain, limit in zip(values, gains, limits, strict=True):
                 # |value + gain u| <= limit.
                 if gain > 0.0:
@@ -211,12 +208,11 @@ def OperationalSpaceController_(T):
                 low = high = 0.5 * (low + high)
             return low, high
 
-        def _held_law(self, arm_state, measured_force) -> np.ndarray:
+        def _held_law(self, arm_state, measured_force) -> list[float]:
             """The held state of an update: the law and its interval of commands."""
             tau_0, b, qdd_0, qdd_b = self._law(arm_state, measured_force)
-            v = arm_state[self._kinematics.num_positions :]
-            bounds = self.command_bounds(tau_0, b, v, qdd_0, qdd_b)
-            return np.concatenate([tau_0, b, bounds])
+            v = arm_state[self._kinematics.num_positions :].tolist()
+            return [*tau_0, *b, *self.command_bounds(tau_0, b, v, qdd_0, qdd_b)]
 
         def _update_torque(self, context, discrete_state):
             discrete_state.set_value(
@@ -232,10 +228,10 @@ def OperationalSpaceController_(T):
                     self._arm_state.Eval(context), self._measured_force.Eval(context)[0]
                 )
                 return tau_0, b, command
-            held = context.get_discrete_state_vector().CopyToVector()
-            nv = (held.size - 2) // 2
-            low, high = held[2 * nv], held[2 * nv + 1]
-            return held[:nv], held[nv : 2 * nv], min(max(command, low), high)
+            # A view of the state, not a copy: only read here.
+            held = context.get_discrete_state_vector().get_value()
+            low, high = held[6], held[7]
+            return held[:3], held[3:6], min(max(command, low), high)
 
         def _calc_joint_torque(self, context, output):
             tau_0, b, command = self._held(context)
@@ -246,7 +242,7 @@ def OperationalSpaceController_(T):
 
         def initial_state(self, arm_state, measured_force: float = 0.0) -> np.ndarray:
             """The held law for a context that starts at ``arm_state``."""
-            return self._held_law(np.asarray(arm_state, float), measured_force)
+            return np.array(self._held_law(np.asarray(arm_state, float), measured_force))
 
     return Impl
 
