@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.linalg import solve_discrete_are
 
 from drake_aob.design.active_observer import (
     AobController,
@@ -14,9 +15,10 @@ from drake_aob.design.active_observer import (
     kalman_gain_sequence,
     linear_step_matrices,
     poles_from_specification,
+    steady_state_kalman_gain,
 )
 from drake_aob.design.plant import ContactPlant
-from drake_aob.errors import InvalidParameterError, InvalidSignalError
+from drake_aob.errors import DesignError, InvalidParameterError, InvalidSignalError
 from drake_aob.tissue.models import KelvinBoltzmann
 
 PLANT = ContactPlant.from_parameters(alpha=34.3, beta=200.0, gamma=0.024)
@@ -61,6 +63,24 @@ def test_steady_state_gain_is_the_limit_of_the_papers_recursion():
     gains = kalman_gain_sequence(DESIGN, np.eye(4) * 1e-3, 60000)
     np.testing.assert_allclose(gains[-1], DESIGN.kalman_gain, rtol=1e-6)
     assert not np.allclose(gains[0], DESIGN.kalman_gain, rtol=1e-2)
+
+
+def test_riccati_solution_is_scipys_and_an_undetectable_model_is_refused():
+    # SLICOT's solver (slycot) against scipy's reference solver, on the paper's AOB.
+    gain, prior = steady_state_kalman_gain(DESIGN.Phi_a, DESIGN.C_a, DESIGN.Q, DESIGN.R)
+    reference = solve_discrete_are(
+        DESIGN.Phi_a.T, DESIGN.C_a.reshape(-1, 1), DESIGN.Q, np.array([[DESIGN.R]])
+    )
+    np.testing.assert_allclose(prior, reference, rtol=1e-8, atol=1e-8 * np.abs(reference).max())
+    np.testing.assert_allclose(
+        gain, reference @ DESIGN.C_a / (DESIGN.C_a @ reference @ DESIGN.C_a + DESIGN.R), rtol=1e-8
+    )
+    # An unstable mode the measurement does not see (and no process noise on it): no
+    # stabilising steady-state filter exists.
+    with pytest.raises(DesignError, match="tracker Riccati"):
+        steady_state_kalman_gain(
+            np.diag([1.5, 0.5]), np.array([0.0, 1.0]), np.zeros((2, 2)), 1.0, "tracker"
+        )
 
 
 def test_fast_step_runs_exactly_the_generic_update():

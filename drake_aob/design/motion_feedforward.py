@@ -44,8 +44,8 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import solve_discrete_are
 
+from drake_aob.design.active_observer import steady_state_kalman_gain
 from drake_aob.errors import DesignError, require_positive
 from drake_aob.tissue.models import KelvinBoltzmann
 
@@ -184,11 +184,7 @@ def design_motion_feedforward(
     transition, covariance = white_jerk_model(tuning.jerk_psd, sample_period)
     measurement = tuning.force_noise_std**2 * inverse_noise_gain(coefficients)
     C = np.array([1.0, 0.0, 0.0])
-    try:
-        prior = solve_discrete_are(transition.T, C.reshape(-1, 1), covariance, [[measurement]])
-    except (np.linalg.LinAlgError, ValueError) as error:
-        raise DesignError(f"the tracker Riccati equation has no solution ({error})") from None
-    gain = prior @ C / (C @ prior @ C + measurement)
+    gain, _ = steady_state_kalman_gain(transition, C, covariance, measurement, "tracker")
     output = np.array([0.0, -velocity_gain, -1.0])
     return MotionFeedforward(
         tissue=tissue,

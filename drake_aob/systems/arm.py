@@ -120,9 +120,7 @@ class ArmKinematics:
             context, JacobianWrtVariable.kV, frame, self.origin, world, world
         )
         plant.CalcForceElementsContribution(context, self._force_elements)
-        tau_bias = plant.CalcInverseDynamics(
-            context, self._zero_acceleration, self._force_elements
-        )
+        tau_bias = plant.CalcInverseDynamics(context, self._zero_acceleration, self._force_elements)
         return (
             p_WoEo_W[:, 0].tolist(),
             jacobian.tolist(),

@@ -74,9 +74,12 @@ def StiffnessEstimatorSystem_(T):
         def _update(self, context, discrete_state):
             deformation = self.contact_height - self._tool_tip_state.Eval(context)[2]
             force = self._measured_force.Eval(context)[0]
-            if T is float and not math.isfinite(force):
-                require_finite_signals(context.get_time(), measured_force=force)
-            state = context.get_discrete_state_vector().CopyToVector()
+            if T is float:
+                if not math.isfinite(force):
+                    require_finite_signals(context.get_time(), measured_force=force)
+                # Python floats: the filter's scalar arithmetic is several times faster on them.
+                deformation, force = float(deformation), float(force)
+            state = context.get_discrete_state_vector().CopyToVector().tolist()
             discrete_state.set_value(self.estimator.update(state, deformation, force))
 
         def _calc_estimate(self, context, output):
