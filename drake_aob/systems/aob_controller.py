@@ -172,6 +172,7 @@ def AobForceController_(T):
             self.anti_windup = anti_windup
             self.supervised = supervised
             self._step = AobStep(design)
+            self._beta_of_step, self._step_in_use = design.plant.stiffness, self._step
             self._period = design.plant.sample_period
             self._redesign_every = (
                 None if redesign is None else max(1, round(redesign.period / self._period))
@@ -254,7 +255,10 @@ def AobForceController_(T):
             else:
                 step = self._step if self._redesign_every is None else self._step_for(state[n + 1])
                 new[: n + 1] = step(state[: n + 1], y, r)
-            if self._redesign_every is not None:
+            if (
+                self._redesign_every is not None
+                and round(context.get_time() / self._period) % self._redesign_every == 0
+            ):
                 self._maybe_redesign(context, new, r)
             if self.supervised and not self._in_contact.Eval(context)[0] > 0.5:
                 # Moved by the supervisor: at rest at the force it reads under the applied
@@ -309,9 +313,7 @@ def AobForceController_(T):
             new[n] = control
 
         def _maybe_redesign(self, context, new, reference):
-            sample = round(context.get_time() / self._period)
-            if sample % self._redesign_every:
-                return
+            """At a re-design sample: re-design for the stiffness estimate if it calls for it."""
             n = self._n
             estimate = self._stiffness_estimate.Eval(context)[0]
             current = new[n + 1]
@@ -366,11 +368,17 @@ def AobForceController_(T):
             design = self._cached_design(beta, rates, boosted)
             return self._step if design is self.design else AobStep(design)
 
-        @functools.lru_cache(maxsize=8)  # noqa: B019
-        def _step_for(self, beta: float) -> AobStep:
-            if beta == self.design.plant.stiffness:
-                return self._step
-            return AobStep(self._design_for(beta))
+        def _step_for(self, beta) -> AobStep:
+            # The step in use, kept while beta holds (every sample between re-designs): a
+            # comparison, cheaper than a cache lookup keyed by a numpy scalar.
+            if beta != self._beta_of_step:
+                self._beta_of_step = beta
+                self._step_in_use = (
+                    self._step
+                    if beta == self.design.plant.stiffness
+                    else AobStep(self._design_for(beta))
+                )
+            return self._step_in_use
 
         def _calc_control(self, context, output):
             output.SetAtIndex(0, context.get_discrete_state_vector().GetAtIndex(self._n))

@@ -220,25 +220,24 @@ def OperationalSpaceController_(T):
             )
 
         def _held(self, context):
-            """``(tau_0, b, u)``: the held law and the clamped command (the law continuous:
-            unclamped)."""
-            command = self._force_command.Eval(context)[0]
+            """``(tau, u)``: the held torque and the command applied (the law continuous: the
+            torque now, unclamped)."""
+            (command,) = self._force_command.Eval(context).tolist()
             if self.update_period is None:
                 tau_0, b = self.affine_law(
                     self._arm_state.Eval(context), self._measured_force.Eval(context)[0]
                 )
-                return tau_0, b, command
-            # A view of the state, not a copy: only read here.
-            held = context.get_discrete_state_vector().get_value()
-            low, high = held[6], held[7]
-            return held[:3], held[3:6], min(max(command, low), high)
+                return tau_0 + b * command, command
+            # Python floats: this runs for every consumer of the torque and the command.
+            held = context.get_discrete_state_vector().get_value().tolist()
+            applied = min(max(command, held[6]), held[7])
+            return [held[joint] + held[3 + joint] * applied for joint in range(3)], applied
 
         def _calc_joint_torque(self, context, output):
-            tau_0, b, command = self._held(context)
-            output.SetFromVector(tau_0 + b * command)
+            output.SetFromVector(self._held(context)[0])
 
         def _calc_applied_command(self, context, output):
-            output.SetAtIndex(0, self._held(context)[2])
+            output.SetAtIndex(0, self._held(context)[1])
 
         def initial_state(self, arm_state, measured_force: float = 0.0) -> np.ndarray:
             """The held law for a context that starts at ``arm_state``."""
