@@ -2,12 +2,11 @@
 
     python benchmarks/bench_framework_floor.py [--duration 5]
 
-Prints the wall time per 1 ms tick of (a) the MultibodyPlant arm alone, with zero torque, under
-each fixed-step integrator the scenarios use, and (b) a chain of N Python LeafSystems that do
-nothing but a 1 ms discrete update reading one input and an output reading the state. The
-breathing scenario has seven Python systems and about sixteen Python callbacks per tick, so
-(a) plus seven times (b) is what it would cost if its callbacks did no work at all; the
-difference from ``bench_simulation.py`` is the work itself.
+Prints the CPU time per 1 ms tick (of this process, in ``AdvanceTo``: the simulation runs on
+one thread, so CPU time is its cost whatever else loads the machine) of (a) the
+MultibodyPlant arm alone, with zero torque, under each fixed-step integrator the scenarios use,
+and (b) a chain of N Python LeafSystems that do nothing but a 1 ms discrete update reading one
+input and an output reading the state: what Python systems cost before any work.
 """
 
 from __future__ import annotations
@@ -46,11 +45,11 @@ class EmptyDiscreteSystem(LeafSystem):
 
 
 def per_tick(simulator: Simulator, duration: float) -> float:
-    """Microseconds of wall time per simulated millisecond."""
+    """Microseconds of CPU time per simulated millisecond."""
     simulator.Initialize()
-    start = time.perf_counter()
+    start = time.process_time()
     simulator.AdvanceTo(duration)
-    return (time.perf_counter() - start) / (duration * 1e3) * 1e6
+    return (time.process_time() - start) / (duration * 1e3) * 1e6
 
 
 def arm_alone(integrator: str, duration: float) -> float:
@@ -84,7 +83,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=5.0, help="simulated seconds")
     args = parser.parse_args()
-    print(f"cost floor, {args.duration:g} s simulated, wall time per 1 ms tick:")
+    print(f"cost floor, {args.duration:g} s simulated, CPU time per 1 ms tick:")
     for integrator in INTEGRATORS:
         cost = arm_alone(integrator, args.duration)
         print(f"  arm alone (C++ MultibodyPlant), {integrator:21s} {cost:7.1f} us")

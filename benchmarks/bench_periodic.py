@@ -7,7 +7,7 @@ the periodic AOB (known rates, the ECG's RSA tracker moving the rates every samp
 design (``aob_feedforward``), interleaved so that each repeat sees the same machine load, and
 prints each one's CPU time per simulated second (median over the repeats) and its ratio to the
 paper's AOB in the same repeat (issue 9's target: the periodic AOB at most 1.5x the paper's),
-then the simulation's wall time per 1 ms tick (``AdvanceTo`` only, without the build) against
+then the simulation's CPU time per 1 ms tick (``AdvanceTo`` only, without the build) against
 the arm alone under the same integrator (the heart preset's RK3), timed in the same repeat
 (issue 12's target: the periodic AOB at most 10x the arm).
 """
@@ -35,7 +35,7 @@ CONTROLLERS = (
 
 def cpu_per_second(controller: str, rates: str | None, duration: float) -> tuple[float, float]:
     """CPU seconds of this process per simulated second (CPU time: less sensitive than wall
-    time to what else the virtual machine runs), and the simulation's wall time per tick, us."""
+    time to what else the virtual machine runs), and the simulation's CPU time per tick, us."""
     scenario = apply_controller(preset("heart"), controller)
     if rates is not None:
         scenario.controller.periodic.rates = rates
@@ -43,7 +43,7 @@ def cpu_per_second(controller: str, rates: str | None, duration: float) -> tuple
     scenario.metrics_start = 0.0
     start = time.process_time()
     run = simulate(scenario)
-    return (time.process_time() - start) / duration, 1e6 * run.wall_time / (duration * 1e3)
+    return (time.process_time() - start) / duration, 1e6 * run.cpu_time / (duration * 1e3)
 
 
 def main() -> None:

@@ -9,10 +9,12 @@ on-line beta estimator with re-design, and the loggers. It runs in both implemen
 the default, where Drake's C++ systems carry the contact, the surface motion and the sensor
 noise. Each repeat times the arm alone (zero torque, same integrator) and both runs back to
 back, so that the ratios hold on any machine (issue 12's target: at most 8x the bare arm). It
-prints the median wall time per tick and ratio over the repeats, whether both implementations
-give the same metrics to 4 digits, then, from one more instrumented run of each, the time spent
-in each Python callback per tick (inclusive of the callbacks it triggers, so nested entries
-overlap).
+prints the median CPU time per tick (of this process in ``AdvanceTo``: the simulation runs on
+one thread, so CPU time is its cost whatever else loads the machine, where wall time moved by
+15-30 % between runs) and ratio over the repeats, the real-time factor (wall), whether both
+implementations give the same metrics to 4 digits, then, from one more instrumented run of
+each, the time spent in each Python callback per tick (inclusive of the callbacks it triggers,
+so nested entries overlap).
 """
 
 from __future__ import annotations
@@ -102,26 +104,28 @@ def main() -> None:
     arguments = parser.parse_args()
     ticks = arguments.duration * 1e3
     arm, per_tick = [], {name: [] for name in IMPLEMENTATIONS}
+    realtime = {name: [] for name in IMPLEMENTATIONS}
     metrics = {}
     for _ in range(arguments.repeats):
         arm.append(arm_alone(arguments.integrator, arguments.duration))
         for name in IMPLEMENTATIONS:
             run = experiment.simulate(scenario(arguments.duration, arguments.integrator, name))
-            per_tick[name].append(1e6 * run.wall_time / ticks)
+            per_tick[name].append(1e6 * run.cpu_time / ticks)
+            realtime[name].append(run.realtime_factor)
             values = experiment.compute_metrics(run, None)
             metrics[name] = [values[key] for key in METRICS]
     print(
         f"breathing scenario, {arguments.duration:g} s simulated, {arguments.integrator}, "
         f"all systems and the beta estimator on, median of {arguments.repeats} repeats:"
     )
-    print(f"  arm alone (C++ MultibodyPlant)  {statistics.median(arm):7.1f} us per tick")
+    print(f"  arm alone (C++ MultibodyPlant)  {statistics.median(arm):7.1f} us CPU per tick")
     for name in IMPLEMENTATIONS:
         ratios = [cost / bare for cost, bare in zip(per_tick[name], arm, strict=True)]
         print(
-            f"  {name:<31} {statistics.median(per_tick[name]):7.1f} us per tick, "
+            f"  {name:<31} {statistics.median(per_tick[name]):7.1f} us CPU per tick, "
             f"{statistics.median(ratios):5.1f}x the arm (min {min(ratios):.1f}x, "
             f"max {max(ratios):.1f}x; target <= 8x), "
-            f"{1e3 / statistics.median(per_tick[name]):.1f}x real time"
+            f"{statistics.median(realtime[name]):.1f}x real time"
         )
     same = all(
         f"{a:.4g}" == f"{b:.4g}"

@@ -77,7 +77,10 @@ def test_breathing_compensation_beats_heart_compensation():
 
 
 def test_runs_are_deterministic_per_seed():
-    first = simulate(_seeded("breathing", 2.0, 3)).signal("contact_force")[1]
+    run = simulate(_seeded("breathing", 2.0, 3))
+    first = run.signal("contact_force")[1]
+    # The cost of a run as the benchmarks state it: CPU seconds in AdvanceTo, one thread.
+    assert 0.0 < run.cpu_time <= 1.5 * run.wall_time + 0.05
     again = simulate(_seeded("breathing", 2.0, 3)).signal("contact_force")[1]
     other = simulate(_seeded("breathing", 2.0, 4)).signal("contact_force")[1]
     np.testing.assert_array_equal(first, again)

@@ -57,12 +57,15 @@ class SimulationRun:
         signals: name -> (sample times, data of shape (size, samples)).
         wall_time: seconds spent in ``AdvanceTo``.
         loop: the closed loop that ran (None for a run simulated in another process).
+        cpu_time: CPU seconds of this process in ``AdvanceTo`` (the simulation runs on one
+            thread, so this is its cost whatever else loads the machine; nan when unknown).
     """
 
     scenario: Scenario
     signals: dict[str, tuple[np.ndarray, np.ndarray]]
     wall_time: float
     loop: ClosedLoop | None = field(default=None, repr=False)
+    cpu_time: float = math.nan
 
     @property
     def realtime_factor(self) -> float:
@@ -107,7 +110,7 @@ def simulate(
     # cyclic collector only costs time (about 5 % of a run) while the simulator runs.
     collecting = gc.isenabled()
     gc.disable()
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     try:
         with single_threaded_blas():
             simulator.AdvanceTo(scenario.duration)
@@ -115,6 +118,7 @@ def simulate(
         raise SimulationError(f"the simulation failed: {' '.join(str(error).split())}") from None
     finally:
         wall_time = time.perf_counter() - start
+        cpu_time = time.process_time() - cpu_start
         if collecting:
             gc.enable()
     signals = {}
@@ -132,7 +136,7 @@ def simulate(
             first = int(np.flatnonzero(~np.all(np.isfinite(data), axis=0))[0])
             raise SimulationError(f"signal {name} became non-finite at t = {times[first]:.4f} s")
         signals[name] = (times, data)
-    return SimulationRun(scenario, signals, wall_time, loop)
+    return SimulationRun(scenario, signals, wall_time, loop, cpu_time)
 
 
 def uncontrolled(scenario: Scenario) -> Scenario:
