@@ -1,9 +1,12 @@
-"""Design-side timings: one full Fig. 8 sweep and one AOB controller step.
+"""Design-side timings: one full Fig. 8 sweep, one AOB controller step, one on-line re-design.
 
     python benchmarks/bench_design.py [--repeats 5]
 
 Targets (issue 3): the sweep (4 cases x 161 deltas, margins refined at every crossing) under 2 s,
-one `AobController.step()` under 20 us on the 2-core CI machine.
+one `AobController.step()` under 20 us on the 2-core CI machine. The re-design (what the AOB
+runs for a new stiffness estimate) is timed whole and for its Riccati equation alone, with
+SLICOT's solver (slycot, the library's) beside scipy's ``solve_discrete_are``, with BLAS on one
+thread as in a simulation.
 """
 
 from __future__ import annotations
@@ -13,15 +16,30 @@ import statistics
 import time
 
 import numpy as np
+from scipy.linalg import solve_discrete_are
 
 from drake_aob.design.active_observer import (
     AobController,
     Covariances,
     design_active_observer,
     poles_from_specification,
+    steady_state_kalman_gain,
 )
 from drake_aob.design.plant import ContactPlant
 from drake_aob.design.robustness import MISMATCH_CASES, mismatch_sweep
+from drake_aob.numerics import single_threaded_blas
+from drake_aob.tissue.models import KelvinBoltzmann
+
+
+def per_call(function, count: int, repeats: int) -> float:
+    """Median seconds per call of ``function(index)`` over the repeats."""
+    timings = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for index in range(count):
+            function(index)
+        timings.append((time.perf_counter() - start) / count)
+    return statistics.median(timings)
 
 
 def main() -> None:
@@ -57,6 +75,33 @@ def main() -> None:
     print(
         f"AobController.step(): median {1e6 * statistics.median(timings):.2f} us, "
         f"best {1e6 * min(timings):.2f} us per call over {count} calls (target < 20 us)"
+    )
+
+    tissue = plant.tissue
+
+    # A new plant each call, as at a re-design (its ZOH model is computed once per plant).
+    def redesign(index: int) -> None:
+        beta = tissue.beta * (1.0 + 1e-4 * (index + 1))
+        design.retuned(plant=plant.with_tissue(KelvinBoltzmann(tissue.alpha, beta, tissue.gamma)))
+
+    with single_threaded_blas():
+        whole = per_call(redesign, 200, arguments.repeats)
+        slycot = per_call(
+            lambda _: steady_state_kalman_gain(design.Phi_a, design.C_a, design.Q, design.R),
+            200,
+            arguments.repeats,
+        )
+        scipy = per_call(
+            lambda _: solve_discrete_are(
+                design.Phi_a.T, design.C_a.reshape(-1, 1), design.Q, np.array([[design.R]])
+            ),
+            200,
+            arguments.repeats,
+        )
+    print(
+        f"on-line re-design (ActiveObserverDesign.retuned): median {1e6 * whole:.0f} us; its "
+        f"Riccati equation {1e6 * slycot:.0f} us with slycot (SB02OD), {1e6 * scipy:.0f} us "
+        f"with scipy's solve_discrete_are (x{scipy / slycot:.1f})"
     )
 
 

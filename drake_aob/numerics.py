@@ -11,9 +11,21 @@ from __future__ import annotations
 
 from contextlib import AbstractContextManager
 
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController, threadpool_limits
 
 
 def single_threaded_blas() -> AbstractContextManager:
     """Context manager: BLAS runs on one thread inside (about 0.1 ms to enter)."""
     return threadpool_limits(limits=1, user_api="blas")
+
+
+def limit_bundled_blas(package: str) -> None:
+    """One thread, for good, for the BLAS that ``package``'s wheel bundles (``<package>.libs``).
+
+    Only that package calls its copy, so nothing else changes. slycot's OpenBLAS starts with one
+    thread per core; on this library's tiny matrices they only spin, and on a 2-core machine
+    they made an AOB re-design five times slower (scipy's BLAS, called next, lost its core).
+    """
+    for library in ThreadpoolController().lib_controllers:
+        if f"{package}.libs" in library.filepath:
+            library.set_num_threads(1)

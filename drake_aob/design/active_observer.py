@@ -58,6 +58,9 @@ from drake_aob.errors import (
     require_finite_signals,
     require_positive,
 )
+from drake_aob.numerics import limit_bundled_blas
+
+limit_bundled_blas("slycot")
 
 FloatArray = NDArray[np.float64]
 
