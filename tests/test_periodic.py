@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from drake_aob.design.active_observer import Covariances, design_active_observer
+from drake_aob.design.active_observer import Covariances, aob_update, design_active_observer
 from drake_aob.design.analytic_simulation import simulate_analytic
 from drake_aob.design.loop_transfer import loop_transfer_function, stability_margins
 from drake_aob.design.periodic import (
@@ -18,6 +18,7 @@ from drake_aob.design.periodic import (
     estimate_fundamental,
     fit_fundamental,
     periodic_disturbance,
+    periodic_transition,
     retuned_disturbance,
 )
 from drake_aob.design.plant import ContactPlant
@@ -32,8 +33,9 @@ from drake_aob.scenarios.experiment import (
     uncontrolled,
 )
 from drake_aob.scenarios.scenario import preset
-from drake_aob.systems.aob_controller import AobForceController, RetunePolicy
+from drake_aob.systems.aob_controller import AobForceController, RedesignPolicy, RetunePolicy
 from drake_aob.systems.rates import RateEstimatorSystem
+from drake_aob.tissue.models import KelvinBoltzmann
 
 PVC = ContactPlant.from_parameters(alpha=5.0, beta=290.0, gamma=0.02)
 RATES = {"respiration": 0.2, "heart": 1.2}
@@ -151,6 +153,40 @@ def test_retune_policy_ports_and_restrictions():
         system.ToAutoDiffXd()
     # With fixed rates the periodic design converts like any AOB (for linearisation).
     assert AobForceController(DESIGN).ToAutoDiffXd().IsDifferenceEquationSystem()[0]
+
+
+def test_a_redesigned_periodic_aob_predicts_with_its_own_plant_while_the_rates_move():
+    # State [x_hat_a; u; beta in use; gain rates; turning rates; boost end]: beta re-designed
+    # to 1.5x, the oscillators already turning at the inputs' rates, which differ from the
+    # gain's, so the sample runs the generic update on the turned transition.
+    system = AobForceController(
+        DESIGN, redesign=RedesignPolicy(period=10.0), retune=RetunePolicy(period=10.0)
+    )
+    context = system.CreateDefaultContext()
+    context.SetTime(0.003)  # not a re-design or re-tune sample (those are every 10 s)
+    n = DESIGN.num_states
+    estimate = np.random.default_rng(1).normal(0.0, 1e-3, n)
+    turning = {"respiration": 0.21, "heart": 1.3}
+    beta, gain = 1.5 * PVC.stiffness, design_rates(DESIGN)
+    state = [*estimate, 0.4, beta, gain["respiration"], gain["heart"], *turning.values(), -1.0]
+    context.SetDiscreteState(state)
+    for port, value in (
+        ("measured_force", 1.9),
+        ("desired_force", 2.0),
+        ("stiffness_estimate", beta),
+        ("respiration_rate", turning["respiration"]),
+        ("heart_rate", turning["heart"]),
+    ):
+        system.GetInputPort(port).FixValue(context, [value])
+    stiffer = DESIGN.retuned(
+        plant=PVC.with_tissue(KelvinBoltzmann(alpha=5.0, beta=beta, gamma=0.02))
+    )
+    expected, control = aob_update(
+        stiffer, estimate, 0.4, 1.9, 2.0, transition=periodic_transition(stiffer, turning)
+    )
+    updated = system.EvalUniquePeriodicDiscreteUpdate(context).value()
+    np.testing.assert_allclose(updated[:n], expected, rtol=1e-12, atol=1e-15)
+    assert updated[n] == pytest.approx(control, rel=1e-12)
 
 
 def periodic_heart(rates: str, **motion):

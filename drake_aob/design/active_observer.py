@@ -37,6 +37,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -162,7 +163,7 @@ class ActiveObserverDesign:
         """Size of the augmented state."""
         return self.Phi_a.shape[0]
 
-    @property
+    @cached_property  # read at every sample of the generic update
     def augmented_feedback(self) -> FloatArray:
         """``[L H_d]``: the law is ``u = N r - augmented_feedback @ x_hat_a``."""
         return np.concatenate([self.feedback_gain, self.disturbance.output])

@@ -29,6 +29,7 @@ by more than a tolerance from the rates it was computed for.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -161,13 +162,24 @@ def periodic_transition(
     Phi_a = np.array(design.Phi_a) if out is None else out
     angles = 2 * math.pi * design.plant.sample_period * layout.frequencies(rates)
     cosines, sines = np.cos(angles), np.sin(angles)
-    # The oscillators' 2x2 blocks on the diagonal, all at once.
-    rows = design.plant.discrete.num_states + 1 + 2 * np.arange(layout.num_oscillators)
-    Phi_a[rows, rows] = cosines
-    Phi_a[rows, rows + 1] = -sines
-    Phi_a[rows + 1, rows] = sines
-    Phi_a[rows + 1, rows + 1] = cosines
+    # The oscillators' 2x2 blocks on the diagonal, all at once (this runs every sample while
+    # the rates move).
+    blocks = _rotation_block_entries(
+        Phi_a.shape[0], design.plant.discrete.num_states + 1, layout.num_oscillators
+    )
+    Phi_a.flat[blocks] = np.concatenate([cosines, -sines, sines, cosines])
     return Phi_a
+
+
+@functools.lru_cache(maxsize=8)
+def _rotation_block_entries(size: int, first: int, count: int) -> np.ndarray:
+    """Flat indices into a C-ordered ``(size, size)`` matrix of the ``count`` 2x2 diagonal
+    blocks from row ``first``: all (0, 0) entries, then (0, 1), (1, 0) and (1, 1)."""
+    rows = first + 2 * np.arange(count)
+    below = rows + 1
+    return np.concatenate(
+        [rows * size + rows, rows * size + below, below * size + rows, below * size + below]
+    )
 
 
 def design_periodic_aob(

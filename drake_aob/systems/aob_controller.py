@@ -188,6 +188,7 @@ def AobForceController_(T):
                 rates = design_rates(design)
                 initial += [rates[source] for source in RATE_SOURCES] * 2 + [-1.0]
                 self._transition = np.array(design.Phi_a)
+                self._transition_of = design
             self.DeclareDiscreteState(np.array(initial))
             self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
             self._measured_force = self.DeclareVectorInputPort("measured_force", 1)
@@ -307,6 +308,10 @@ def AobForceController_(T):
                 # The oscillators turn at the gain's rates: the design's own step, one product.
                 new[: n + 1] = self._cached_step(*key)(np.concatenate([estimate, [state[n]]]), y, r)
                 return
+            if self._transition_of is not design:
+                # Re-designed for another beta: its plant blocks, before the oscillators turn.
+                self._transition[:] = design.Phi_a
+                self._transition_of = design
             transition = periodic_transition(design, rates, out=self._transition)
             estimate, control = aob_update(design, estimate, state[n], y, r, transition=transition)
             new[:n] = estimate
