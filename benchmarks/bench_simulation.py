@@ -11,10 +11,11 @@ noise. Each repeat times the arm alone (zero torque, same integrator) and both r
 back, so that the ratios hold on any machine (issue 12's target: at most 8x the bare arm). It
 prints the median CPU time per tick (of this process in ``AdvanceTo``: the simulation runs on
 one thread, so CPU time is its cost whatever else loads the machine, where wall time moved by
-15-30 % between runs) and ratio over the repeats, the real-time factor (wall), whether both
-implementations give the same metrics to 4 digits, then, from one more instrumented run of
-each, the time spent in each Python callback per tick (inclusive of the callbacks it triggers,
-so nested entries overlap).
+15-30 % between runs) and ratio over the repeats, the real-time factor (wall), what the
+compiled loop costs with its three Python systems' 1 ms updates idle (the floor under their
+work), whether both implementations give the same metrics to 4 digits, then, from one more
+instrumented run of each, the time spent in each Python callback per tick (inclusive of the
+callbacks it triggers, so nested entries overlap).
 """
 
 from __future__ import annotations
@@ -96,6 +97,29 @@ def instrumented_breakdown(
     return dict(spent)
 
 
+#: The Python systems' 1 ms updates, idled by :func:`idle_updates_per_tick`.
+UPDATES = (
+    (operational_space.OperationalSpaceController, "_update_torque"),
+    (aob_controller.AobForceController, "_update"),
+    (stiffness_estimator.StiffnessEstimatorSystem, "_update"),
+)
+
+
+def idle_updates_per_tick(duration: float, integrator: str) -> float:
+    """CPU us per tick of the compiled loop with the law's, the AOB's and the estimator's
+    updates doing nothing (each sample keeps the state it had; the outputs run as they are):
+    what the diagram costs before those three systems do their work."""
+    originals = [(cls, name, getattr(cls, name)) for cls, name in UPDATES]
+    for cls, name, _ in originals:
+        setattr(cls, name, lambda self, context, discrete_state: None)
+    try:
+        run = experiment.simulate(scenario(duration, integrator))
+    finally:
+        for cls, name, original in originals:
+            setattr(cls, name, original)
+    return 1e6 * run.cpu_time / (duration * 1e3)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=20.0)
@@ -105,9 +129,10 @@ def main() -> None:
     ticks = arguments.duration * 1e3
     arm, per_tick = [], {name: [] for name in IMPLEMENTATIONS}
     realtime = {name: [] for name in IMPLEMENTATIONS}
-    metrics = {}
+    idle, metrics = [], {}
     for _ in range(arguments.repeats):
         arm.append(arm_alone(arguments.integrator, arguments.duration))
+        idle.append(idle_updates_per_tick(arguments.duration, arguments.integrator))
         for name in IMPLEMENTATIONS:
             run = experiment.simulate(scenario(arguments.duration, arguments.integrator, name))
             per_tick[name].append(1e6 * run.cpu_time / ticks)
@@ -127,6 +152,11 @@ def main() -> None:
             f"max {max(ratios):.1f}x; target <= 8x), "
             f"{statistics.median(realtime[name]):.1f}x real time"
         )
+    idle_ratios = [cost / bare for cost, bare in zip(idle, arm, strict=True)]
+    print(
+        f"  compiled, the law, AOB and estimator updates idle {statistics.median(idle):7.1f} us CPU"
+        f" per tick, {statistics.median(idle_ratios):5.1f}x the arm: the floor under their work"
+    )
     same = all(
         f"{a:.4g}" == f"{b:.4g}"
         for a, b in zip(metrics["python"], metrics["compiled"], strict=True)
