@@ -37,7 +37,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, partial
 from typing import Any
 
 import numpy as np
@@ -411,13 +411,15 @@ def linear_step_matrices(
 class AobStep:
     """One AOB sample on the vector ``[x_hat_a; u]``: what the Drake LeafSystem's update calls.
 
-    Runs the exact linear representation of :func:`aob_update` (steady-state gain) as one
-    matrix-vector product into preallocated buffers: no allocation per call.
+    Runs the exact linear representation of :func:`aob_update` (steady-state gain; the design's
+    ``Phi_a``, or ``transition``, as the periodic AOB's oscillators turned at other rates) as
+    one matrix-vector product into preallocated buffers: no allocation per call.
     """
 
-    def __init__(self, design: ActiveObserverDesign) -> None:
+    def __init__(self, design: ActiveObserverDesign, transition: FloatArray | None = None) -> None:
         self.design = design
-        M, N = linear_step_matrices(design)
+        update = aob_update if transition is None else partial(aob_update, transition=transition)
+        M, N = linear_step_matrices(design, update)
         self._matrix = np.hstack([M, N])
         self._inputs = np.zeros(self._matrix.shape[1])
         self._output = np.zeros(self._matrix.shape[0])

@@ -189,6 +189,8 @@ def AobForceController_(T):
                 initial += [rates[source] for source in RATE_SOURCES] * 2 + [-1.0]
                 self._transition = np.array(design.Phi_a)
                 self._transition_of = design
+                # (design, rates, AobStep) of the oscillators turned at rates held a sample.
+                self._turned = (None, None, None)
             self.DeclareDiscreteState(np.array(initial))
             self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
             self._measured_force = self.DeclareVectorInputPort("measured_force", 1)
@@ -301,12 +303,22 @@ def AobForceController_(T):
             design = self._cached_design(*key)
             estimate = state[:n]
             turning = dict(zip(RATE_SOURCES, state[turns], strict=True))
-            if any(rates[s] != turning[s] for s in RATE_SOURCES):
+            held = all(rates[s] == turning[s] for s in RATE_SOURCES)
+            if not held:
                 estimate = carry_oscillators(design, estimate, turning, rates)
                 new[turns] = [rates[s] for s in RATE_SOURCES]
-            if tuple(rates[s] for s in RATE_SOURCES) == key[1]:
+            now = tuple(rates[s] for s in RATE_SOURCES)
+            if now == key[1]:
                 # The oscillators turn at the gain's rates: the design's own step, one product.
                 new[: n + 1] = self._cached_step(*key)(np.concatenate([estimate, [state[n]]]), y, r)
+                return
+            if held:
+                # The rates held since the last sample: the step of the oscillators turned at
+                # them, built once per change of the rates (or of the design), one product.
+                if self._turned[0] is not design or self._turned[1] != now:
+                    transition = periodic_transition(design, rates)
+                    self._turned = (design, now, AobStep(design, transition))
+                new[: n + 1] = self._turned[2](np.concatenate([estimate, [state[n]]]), y, r)
                 return
             if self._transition_of is not design:
                 # Re-designed for another beta: its plant blocks, before the oscillators turn.
