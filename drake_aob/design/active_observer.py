@@ -240,9 +240,9 @@ def steady_state_kalman_gain(
     ``P1`` solves ``P1 = Phi P1 Phi' - Phi P1 C' (C P1 C' + R)^-1 C P1 Phi' + Q`` and
     ``K = P1 C' (C P1 C' + R)^-1`` (the filter, or "current", gain). Solved by SLICOT's SB02OD
     (slycot; the stabilising solution, from the ordered Schur form of the symplectic pencil):
-    on the AOB's sizes about ten times faster than ``scipy.linalg.solve_discrete_are``, which
-    matters for the on-line re-design, and equal to it to about 1e-9 relative. ``what`` names
-    the filter in the error.
+    on the paper's AOB about nine times faster than ``scipy.linalg.solve_discrete_are``
+    (``benchmarks/bench_design.py``), which matters for the on-line re-design, and equal to it
+    to about 1e-10 relative (tested). ``what`` names the filter in the error.
     """
     n = Phi_a.shape[0]
     try:
