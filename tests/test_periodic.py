@@ -155,10 +155,12 @@ def test_retune_policy_ports_and_restrictions():
     assert AobForceController(DESIGN).ToAutoDiffXd().IsDifferenceEquationSystem()[0]
 
 
-def test_a_redesigned_periodic_aob_predicts_with_its_own_plant_while_the_rates_move():
+@pytest.mark.parametrize("moved", [False, True])
+def test_a_redesigned_periodic_aob_predicts_with_its_own_plant_at_other_rates(moved):
     # State [x_hat_a; u; beta in use; gain rates; turning rates; boost end]: beta re-designed
-    # to 1.5x, the oscillators already turning at the inputs' rates, which differ from the
-    # gain's, so the sample runs the generic update on the turned transition.
+    # to 1.5x and the inputs' rates away from the gain's, so the sample runs on the transition
+    # turned at them: held since the last sample (the precomputed step) or just moved (the
+    # oscillators carried, then the generic update).
     system = AobForceController(
         DESIGN, redesign=RedesignPolicy(period=10.0), retune=RetunePolicy(period=10.0)
     )
@@ -166,7 +168,8 @@ def test_a_redesigned_periodic_aob_predicts_with_its_own_plant_while_the_rates_m
     context.SetTime(0.003)  # not a re-design or re-tune sample (those are every 10 s)
     n = DESIGN.num_states
     estimate = np.random.default_rng(1).normal(0.0, 1e-3, n)
-    turning = {"respiration": 0.21, "heart": 1.3}
+    rates = {"respiration": 0.21, "heart": 1.3}
+    turning = {"respiration": 0.21, "heart": 1.25} if moved else rates
     beta, gain = 1.5 * PVC.stiffness, design_rates(DESIGN)
     state = [*estimate, 0.4, beta, gain["respiration"], gain["heart"], *turning.values(), -1.0]
     context.SetDiscreteState(state)
@@ -174,15 +177,17 @@ def test_a_redesigned_periodic_aob_predicts_with_its_own_plant_while_the_rates_m
         ("measured_force", 1.9),
         ("desired_force", 2.0),
         ("stiffness_estimate", beta),
-        ("respiration_rate", turning["respiration"]),
-        ("heart_rate", turning["heart"]),
+        ("respiration_rate", rates["respiration"]),
+        ("heart_rate", rates["heart"]),
     ):
         system.GetInputPort(port).FixValue(context, [value])
     stiffer = DESIGN.retuned(
         plant=PVC.with_tissue(KelvinBoltzmann(alpha=5.0, beta=beta, gamma=0.02))
     )
+    if moved:
+        estimate = carry_oscillators(stiffer, estimate, turning, rates)
     expected, control = aob_update(
-        stiffer, estimate, 0.4, 1.9, 2.0, transition=periodic_transition(stiffer, turning)
+        stiffer, estimate, 0.4, 1.9, 2.0, transition=periodic_transition(stiffer, rates)
     )
     updated = system.EvalUniquePeriodicDiscreteUpdate(context).value()
     np.testing.assert_allclose(updated[:n], expected, rtol=1e-12, atol=1e-15)
