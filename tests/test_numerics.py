@@ -9,16 +9,19 @@ from drake_aob.numerics import limit_bundled_blas, single_threaded_blas
 
 
 def _threads() -> dict[str, int]:
-    """Threads of each loaded BLAS, by library path."""
+    """Threads of each loaded BLAS, by library path (OpenMP runtimes are not BLAS: left out)."""
     return {
-        library.filepath: library.num_threads for library in ThreadpoolController().lib_controllers
+        library.filepath: library.num_threads
+        for library in ThreadpoolController().lib_controllers
+        if library.user_api == "blas"
     }
 
 
 def test_slycots_bundled_blas_runs_on_one_thread_and_the_others_are_left_alone():
     controller = ThreadpoolController()
-    slycot = [lib for lib in controller.lib_controllers if "slycot.libs" in lib.filepath]
-    others = [lib for lib in controller.lib_controllers if "slycot.libs" not in lib.filepath]
+    blas = [lib for lib in controller.lib_controllers if lib.user_api == "blas"]
+    slycot = [lib for lib in blas if "slycot.libs" in lib.filepath]
+    others = [lib for lib in blas if "slycot.libs" not in lib.filepath]
     assert slycot and all(lib.num_threads == 1 for lib in slycot)
     assert others  # numpy's and scipy's own BLAS
     saved = [lib.num_threads for lib in others]
