@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import contextlib
 import statistics
 import time
 
@@ -69,31 +70,42 @@ def scenario(duration: float, integrator: str, implementation: str = "compiled")
     return result
 
 
+@contextlib.contextmanager
+def replaced(methods: dict[tuple[type, str], object]):
+    """The given class methods replaced for the duration, restored after."""
+    originals = {key: getattr(*key) for key in methods}
+    for (cls, name), method in methods.items():
+        setattr(cls, name, method)
+    try:
+        yield
+    finally:
+        for (cls, name), method in originals.items():
+            setattr(cls, name, method)
+
+
 def instrumented_breakdown(
     duration: float, integrator: str, implementation: str
 ) -> dict[str, float]:
     """Seconds spent in each callback (inclusive), from one wrapped run."""
     spent: collections.Counter = collections.Counter()
-    originals = []
-    for cls, names in CALLBACKS.items():
-        for name in names:
-            original = getattr(cls, name)
-            label = f"{cls.__name__.split('_')[0]}.{name}"
 
-            def timed(*args, __original=original, __label=label, **kwargs):
-                start = time.perf_counter()
-                try:
-                    return __original(*args, **kwargs)
-                finally:
-                    spent[__label] += time.perf_counter() - start
+    def timed(original, label):
+        def wrapper(*args, **kwargs):
+            start = time.perf_counter()
+            try:
+                return original(*args, **kwargs)
+            finally:
+                spent[label] += time.perf_counter() - start
 
-            setattr(cls, name, timed)
-            originals.append((cls, name, original))
-    try:
+        return wrapper
+
+    wrapped = {
+        (cls, name): timed(getattr(cls, name), f"{cls.__name__.split('_')[0]}.{name}")
+        for cls, names in CALLBACKS.items()
+        for name in names
+    }
+    with replaced(wrapped):
         experiment.simulate(scenario(duration, integrator, implementation))
-    finally:
-        for cls, name, original in originals:
-            setattr(cls, name, original)
     return dict(spent)
 
 
@@ -109,14 +121,8 @@ def idle_updates_per_tick(duration: float, integrator: str) -> float:
     """CPU us per tick of the compiled loop with the law's, the AOB's and the estimator's
     updates doing nothing (each sample keeps the state it had; the outputs run as they are):
     what the diagram costs before those three systems do their work."""
-    originals = [(cls, name, getattr(cls, name)) for cls, name in UPDATES]
-    for cls, name, _ in originals:
-        setattr(cls, name, lambda self, context, discrete_state: None)
-    try:
+    with replaced({key: lambda self, context, discrete_state: None for key in UPDATES}):
         run = experiment.simulate(scenario(duration, integrator))
-    finally:
-        for cls, name, original in originals:
-            setattr(cls, name, original)
     return 1e6 * run.cpu_time / (duration * 1e3)
 
 

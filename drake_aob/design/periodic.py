@@ -29,7 +29,6 @@ by more than a tolerance from the rates it was computed for.
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -154,32 +153,19 @@ def periodic_disturbance(
     return DisturbanceModel(block_diag(*blocks), output, block_diag(*covariances), layout)
 
 
-def periodic_transition(
-    design: ActiveObserverDesign, rates: Mapping[str, float], out: FloatArray | None = None
-) -> FloatArray:
-    """``Phi_a`` of ``design`` with its oscillators turned at ``rates`` (written into ``out``)."""
+def periodic_transition(design: ActiveObserverDesign, rates: Mapping[str, float]) -> FloatArray:
+    """``Phi_a`` of ``design`` with its oscillators turned at ``rates`` (a new array)."""
     layout: HarmonicLayout = design.disturbance.layout
-    Phi_a = np.array(design.Phi_a) if out is None else out
+    Phi_a = np.array(design.Phi_a)
     angles = 2 * math.pi * design.plant.sample_period * layout.frequencies(rates)
     cosines, sines = np.cos(angles), np.sin(angles)
-    # The oscillators' 2x2 blocks on the diagonal, all at once (this runs every sample while
-    # the rates move).
-    blocks = _rotation_block_entries(
-        Phi_a.shape[0], design.plant.discrete.num_states + 1, layout.num_oscillators
-    )
-    Phi_a.flat[blocks] = np.concatenate([cosines, -sines, sines, cosines])
+    # The oscillators' 2x2 blocks on the diagonal, all at once.
+    rows = design.plant.discrete.num_states + 1 + 2 * np.arange(layout.num_oscillators)
+    Phi_a[rows, rows] = cosines
+    Phi_a[rows, rows + 1] = -sines
+    Phi_a[rows + 1, rows] = sines
+    Phi_a[rows + 1, rows + 1] = cosines
     return Phi_a
-
-
-@functools.lru_cache(maxsize=8)
-def _rotation_block_entries(size: int, first: int, count: int) -> np.ndarray:
-    """Flat indices into a C-ordered ``(size, size)`` matrix of the ``count`` 2x2 diagonal
-    blocks from row ``first``: all (0, 0) entries, then (0, 1), (1, 0) and (1, 1)."""
-    rows = first + 2 * np.arange(count)
-    below = rows + 1
-    return np.concatenate(
-        [rows * size + rows, rows * size + below, below * size + rows, below * size + below]
-    )
 
 
 def design_periodic_aob(

@@ -188,8 +188,6 @@ def AobForceController_(T):
                 # [rates of the Kalman gain in use; rates the oscillators turn at]
                 rates = design_rates(design)
                 initial += [rates[source] for source in RATE_SOURCES] * 2 + [-1.0]
-                self._transition = np.array(design.Phi_a)
-                self._transition_of = design
                 # (design, rates, AobStep) of the oscillators turned at rates held a sample.
                 self._turned = (None, None, None)
             self.DeclareDiscreteState(np.array(initial))
@@ -321,11 +319,9 @@ def AobForceController_(T):
                     self._turned = (design, now, AobStep(design, transition))
                 new[: n + 1] = self._turned[2](np.concatenate([estimate, [state[n]]]), y, r)
                 return
-            if self._transition_of is not design:
-                # Re-designed for another beta: its plant blocks, before the oscillators turn.
-                self._transition[:] = design.Phi_a
-                self._transition_of = design
-            transition = periodic_transition(design, rates, out=self._transition)
+            # The rates have just moved: the generic update, on the design's own transition
+            # turned at them.
+            transition = periodic_transition(design, rates)
             estimate, control = aob_update(design, estimate, state[n], y, r, transition=transition)
             new[:n] = estimate
             new[n] = control
@@ -391,11 +387,7 @@ def AobForceController_(T):
             # comparison, cheaper than a cache lookup keyed by a numpy scalar.
             if beta != self._beta_of_step:
                 self._beta_of_step = beta
-                self._step_in_use = (
-                    self._step
-                    if beta == self.design.plant.stiffness
-                    else AobStep(self._design_for(beta))
-                )
+                self._step_in_use = self._cached_step(float(beta), None, False)
             return self._step_in_use
 
         def _calc_control(self, context, output):
