@@ -382,3 +382,30 @@ def test_systems_offer_only_the_scalar_types_their_arithmetic_supports(arm):
     for system in systems:
         assert system.ToSymbolicMaybe() is None, type(system).__name__
         assert system.ToAutoDiffXdMaybe() is not None, type(system).__name__
+
+
+def test_each_template_instantiation_is_named_in_its_own_module_and_pickles_by_name():
+    """The package finds a template's module from the caller's globals instead of pydrake's
+    stack inspection: each instantiation must still be registered in the module that defines
+    it, as pickling (worker pools) looks it up there."""
+    import importlib
+    import pickle
+    import pkgutil
+
+    import drake_aob.systems as systems
+
+    templates = []
+    for info in pkgutil.iter_modules(systems.__path__):
+        module = importlib.import_module(f"drake_aob.systems.{info.name}")
+        templates += [
+            (module, value)
+            for name, value in vars(module).items()
+            if name.endswith("_") and hasattr(value, "_T_list")
+        ]
+    assert len(templates) >= 10
+    for module, template in templates:
+        for scalar in (float, AutoDiffXd):
+            instantiation = template[scalar]
+            assert instantiation.__module__ == module.__name__
+            assert getattr(module, instantiation.__name__) is instantiation
+            assert pickle.loads(pickle.dumps(instantiation)) is instantiation
