@@ -8,10 +8,13 @@ stays ignored through ``exec`` and the fork server hands its own SIGINT setting 
 process it forks, so the workers never see Ctrl-C. The parent alone handles it and ends them
 (:func:`drake_aob.cli.common.run_interruptible`, or the pool's own shutdown).
 
-The fork server is a fresh interpreter that imports no Drake, so, as with the spawn start
-method, no pydrake state reaches a worker. :func:`process_pool` is the library's one way of
-making a process pool; the Monte Carlo's Dask ``LocalCluster`` starts its workers from
-:func:`worker_context` too, inside :func:`signals_deferred`.
+The fork server is a fresh interpreter that imports the library's simulation modules once
+(``PRELOADED``: pydrake, numpy, scipy and the LeafSystems, about 4 s of CPU) and builds nothing:
+each worker is forked from it with them loaded instead of importing them again, and no
+system, context or other pydrake state of the parent reaches a worker.
+:func:`process_pool` is the library's one way of making a process pool; the Monte Carlo's Dask
+``LocalCluster`` starts its workers from :func:`worker_context` too, inside
+:func:`signals_deferred`.
 """
 
 from __future__ import annotations
@@ -27,6 +30,10 @@ from multiprocessing.context import BaseContext
 
 #: The start method of every worker process (see the module docstring).
 START_METHOD = "forkserver"
+#: What the fork server imports before it forks a worker: the modules every worker runs (the
+#: simulation and its studies' tasks import nothing heavier). ``__main__`` is what
+#: multiprocessing preloads by default.
+PRELOADED = ("__main__", "drake_aob.scenarios.experiment")
 
 
 def worker_context() -> BaseContext:
@@ -35,6 +42,7 @@ def worker_context() -> BaseContext:
     # Starting the resource tracker unblocks SIGINT and SIGTERM in this thread: blocked signals
     # stay blocked (drake_aob.cli.common.run_interruptible leaves them to a thread of its own).
     mask = signal.pthread_sigmask(signal.SIG_BLOCK, set())
+    multiprocessing.get_context(START_METHOD).set_forkserver_preload(list(PRELOADED))
     if threading.current_thread() is threading.main_thread():
         handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
         try:
