@@ -42,3 +42,27 @@ def refuse_work(monkeypatch):
         "drake_aob.studies.comparison.process_pool",
     ):
         monkeypatch.setattr(target, started)
+
+
+#: The modules whose tests take longest (minutes of simulation each, from a full run's
+#: ``--durations``): started first, so that the two test workers, which share the rest out as
+#: they go (``--dist worksteal``), end together instead of one waiting on a long last test.
+LONGEST_FIRST = (
+    "test_docs_commands.py",
+    "test_examples.py",
+    "test_montecarlo.py",
+    "test_periodic.py",
+    "test_wheel.py",
+    "test_cli_compare.py",
+    "test_cli_simulate.py",
+    "test_tuning.py",
+    "test_hardware.py",
+)
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    def rank(item: pytest.Item) -> int:
+        name = item.path.name
+        return LONGEST_FIRST.index(name) if name in LONGEST_FIRST else len(LONGEST_FIRST)
+
+    items.sort(key=rank)  # stable: each module's own order is kept

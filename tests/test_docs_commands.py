@@ -31,11 +31,54 @@ def command_blocks() -> list[tuple[str, list[str]]]:
 BLOCKS = command_blocks()
 
 
+def files_named(line: str) -> set[str]:
+    """The files a command names that are not the repository's examples (what an earlier
+    command of its block may have written)."""
+    return {
+        word
+        for word in shlex.split(line)[1:]
+        if not word.startswith(("-", "examples/")) and re.search(r"\.[a-z]+$", word)
+    }
+
+
+def command_runs() -> list[tuple[str, list[str]]]:
+    """The blocks' commands, one run each, but for a command that reads a file an earlier
+    command of its block writes: that one runs after it, in the same run. Runs apart are
+    tests apart, which the test workers share out."""
+    runs = []
+    for name, lines in BLOCKS:
+        chains: list[list[str]] = []
+        for line in lines:
+            earlier = next(
+                (
+                    chain
+                    for chain in chains
+                    if files_named(line) & set().union(*map(files_named, chain))
+                ),
+                None,
+            )
+            if earlier is None:
+                chains.append([line])
+            else:
+                earlier.append(line)
+        runs += [(f"{name}.{index}", chain) for index, chain in enumerate(chains)]
+    return runs
+
+
+RUNS = command_runs()
+
+
 def test_the_documents_show_commands():
     assert len(BLOCKS) >= 5 and sum(len(lines) for _, lines in BLOCKS) >= 15
 
 
-@pytest.mark.parametrize("lines", [lines for _, lines in BLOCKS], ids=[name for name, _ in BLOCKS])
+def test_a_command_that_reads_what_an_earlier_one_wrote_runs_after_it():
+    chained = [lines for _, lines in RUNS if len(lines) > 1]
+    assert any("tune" in lines[0] and "--scenario tuned_aob.yaml" in lines[1] for lines in chained)
+    assert sum(len(lines) for _, lines in RUNS) == sum(len(lines) for _, lines in BLOCKS)
+
+
+@pytest.mark.parametrize("lines", [lines for _, lines in RUNS], ids=[name for name, _ in RUNS])
 def test_documented_commands_run_as_written(lines, run_cli, tmp_path, monkeypatch):
     (tmp_path / "examples").symlink_to(ROOT / "examples")
     (tmp_path / "docs" / "figures").mkdir(parents=True)
