@@ -60,6 +60,21 @@ def test_anything_else_builds_the_3d_contact():
         assert isinstance(systems["disturbance"], SurfacePoseSource)
 
 
+def test_the_fractional_tissue_on_a_flat_frictionless_3d_plane_is_the_z_axis_contact():
+    # The 3-D contact carries the fractional model's discrete history as the z-axis one does.
+    scenario = preset("breathing")
+    scenario.tissue.model, scenario.tissue.parameters = "fractional", {"G": 1000.0, "r": 0.125}
+    scenario.duration, scenario.metrics_start = 0.2, 0.1
+    scenario.implementation = "python"
+    flat = copy.deepcopy(scenario)
+    flat.surface.friction = 0.0
+    assert isinstance(build_closed_loop(flat).systems["tissue"], SurfaceContactForce)
+    z_axis, three_d = simulate(scenario), simulate(flat)
+    for name in ("contact_force", "tool_tip_state", "joint_torque"):
+        np.testing.assert_array_equal(three_d.signals[name][1], z_axis.signals[name][1])
+    assert z_axis.signals["contact_force"][1].max() > 1.0
+
+
 def test_3d_playback_on_a_tilting_sphere_gives_the_closed_form_depth_and_normal():
     scenario = recorded("xyz")
     scenario.surface.shape, scenario.surface.radius = "sphere", 0.05
@@ -112,11 +127,6 @@ def test_the_normal_follows_a_tilting_plane_in_the_closed_loop():
         ("motion: {axes: xyz}", "motion.axes"),
         (f"motion: {{kind: recorded, file: {INVIVO}, axes: xy}}", "motion.axes"),
         ("surface: {motion_x: {kind: recorded}}", "surface.motion_x.kind"),
-        (
-            "tissue: {model: fractional, parameters: {G: 1000, r: 0.125}}\n"
-            "surface: {shape: sphere}",
-            "tissue.model",
-        ),
     ],
 )
 def test_bad_surfaces_are_refused_naming_the_field(yaml, field, tmp_path):

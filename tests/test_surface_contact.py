@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 from pydrake.autodiffutils import AutoDiffXd, ExtractValue
+from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_aob.errors import InvalidParameterError
 from drake_aob.motion import Breathing, SpatialSurfaceMotion, SurfaceTilt
 from drake_aob.systems.arm import PROBE_DOWN_CONFIGURATION, TOOL_TIP_FRAME, add_probe_arm
 from drake_aob.systems.surface_contact import (
@@ -19,7 +19,7 @@ from drake_aob.systems.surface_contact import (
     pose_vector,
 )
 from drake_aob.systems.tissue_contact import TissueContactForce
-from drake_aob.tissue.models import Fractional, KelvinBoltzmann
+from drake_aob.tissue.models import Fractional, KelvinBoltzmann, fractional_step_response
 from drake_aob.tissue.surfaces import Plane, Sphere, rotation_about
 
 MODEL = KelvinBoltzmann(5.0, 290.0, 0.02)
@@ -106,9 +106,32 @@ def test_the_force_acts_along_the_normal_and_friction_opposes_slip(arm):
         )
 
 
-def test_the_fractional_model_is_refused_on_a_3d_surface(arm):
-    with pytest.raises(InvalidParameterError, match=r"tissue\.model"):
-        SurfaceContactForce(arm, Fractional(1000.0, 0.5), Plane(), 0.1)
+def test_the_fractional_model_on_a_tilted_sphere_gives_its_grunwald_letnikov_force(arm):
+    # The tip held 3.x mm deep in a tilted sphere: a step of the depth along the normal, whose
+    # force is the model's own Grunwald-Letnikov sum and tends to G h t^-r / Gamma(1 - r).
+    q = PROBE_DOWN_CONFIGURATION
+    tip = tool_tip(arm, q)
+    radius, model = 0.05, Fractional(G=150.0, memory_length=0.5)
+    top = tip + np.array([0.004, 0.0, 0.003])
+    tilted = rotation_about(np.array([0.0, 1.0, 0.0]), math.radians(10.0))
+    depth = radius - np.linalg.norm(tip - (top - radius * tilted[:, 2]))
+    system = SurfaceContactForce(arm, model, Sphere(radius), 0.1, sample_period=1e-3)
+    assert system.num_continuous_states() == 0 and system.num_discrete_state_groups() == 1
+    simulator = Simulator(system)
+    context = simulator.get_mutable_context()
+    system.GetInputPort("arm_state").FixValue(context, np.concatenate([q, np.zeros(3)]))
+    system.GetInputPort("surface_pose").FixValue(
+        context, pose_vector(tilted, top, np.zeros(3), np.zeros(3))
+    )
+    samples = np.arange(50, 301, 50)
+    forces = []
+    for k in samples:
+        simulator.AdvanceTo(k * 1e-3)
+        forces.append(system.GetOutputPort("contact_force").Eval(context)[0])
+    held = model.simulate(np.full(301, depth), 1e-3)
+    np.testing.assert_allclose(forces, held[samples], rtol=1e-12)
+    exact = fractional_step_response(model.G, model.r, samples * 1e-3, depth)
+    np.testing.assert_allclose(forces, exact, rtol=2e-3)
 
 
 def test_pose_source_tilts_about_its_axis_through_the_contact_point():

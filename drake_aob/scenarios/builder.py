@@ -560,7 +560,13 @@ def add_plant_half(
     compiled = scenario.implementation == "compiled"
     if geometry is not None:
         contact = SurfaceContactForce(
-            arm, tissue_model, geometry.shape, geometry.friction, stiffness_map, schedule
+            arm,
+            tissue_model,
+            geometry.shape,
+            geometry.friction,
+            stiffness_map,
+            schedule,
+            sample_period=T,
         )
     # The symbolic contact carries the 3-DOF arm's kinematics as expressions; a 7-DOF arm's
     # would be far larger (the Python contact evaluates them through the plant instead).

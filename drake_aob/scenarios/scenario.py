@@ -43,7 +43,7 @@ from drake_aob.motion import (
     implausible_motion,
 )
 from drake_aob.robots import arm_model
-from drake_aob.tissue.models import Fractional, KelvinBoltzmann, model_class
+from drake_aob.tissue.models import KelvinBoltzmann, model_class
 from drake_aob.tissue.surfaces import SHAPES, unit_vector
 
 #: The scenario presets, by name.
@@ -652,13 +652,6 @@ def _validate_surface(scenario: Scenario, refuse) -> None:
             motion.axes,
             "z for a generated motion (a recording's columns play on several axes; "
             "surface.motion_x and surface.motion_y add generated lateral motion)",
-        )
-    if scenario.tissue.model == Fractional.name and not is_default_surface(scenario):
-        refuse(
-            "tissue.model",
-            scenario.tissue.model,
-            "a model with a continuous state on a 3-D surface (the fractional model runs on the "
-            "default z-axis contact only)",
         )
     for axis in ("x", "y"):
         lateral = getattr(surface, f"motion_{axis}")

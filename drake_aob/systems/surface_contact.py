@@ -19,11 +19,11 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from drake_aob.errors import InvalidParameterError, require_non_negative, require_positive
+from drake_aob.errors import require_non_negative, require_positive
 from drake_aob.motion import SpatialSurfaceMotion
 from drake_aob.systems.arm import ArmKinematics
-from drake_aob.tissue.contact import unilateral_contact
-from drake_aob.tissue.models import Fractional, TissueModel
+from drake_aob.systems.tissue_contact import StiffnessMap, TissueLaw
+from drake_aob.tissue.models import TissueModel
 from drake_aob.tissue.surfaces import (
     FRICTION_SLIP_SPEED,
     SurfaceShape,
@@ -130,16 +130,19 @@ def SurfaceContactForce_(T):
                        spatial_force F_Eo_W as [torque; force] (N m, N; no torque on a point),
                        surface_normal n (unit, world), contact_depth (m, < 0 off the surface),
                        tangential_force F_t (N, world)
-        State:         continuous, the model's state (KB and Maxwell: the lag force w, N).
+        State:         the tissue model's (:class:`~drake_aob.systems.tissue_contact.TissueLaw`):
+                       continuous (KB and Maxwell: the lag force w, N), or for the fractional
+                       model one discrete group, its history updated every ``sample_period``.
 
         Args:
             plant: the finalized arm plant (float; an AutoDiffXd copy is made for AutoDiffXd).
-            model: the simulated tissue model (one with a continuous state or none).
+            model: the simulated tissue model.
             shape: the surface's shape in its frame S.
             friction: Coulomb coefficient mu (>= 0).
             stiffness_map: optional ``scale(x, y)`` of the stiffness at the contact point.
             stiffness_schedule: optional ``scale(t)`` of the stiffness in time.
             slip_speed: the friction's smoothing speed v_s, m/s.
+            sample_period: history period of the fractional model, s.
         """
 
         def _construct(
@@ -148,19 +151,13 @@ def SurfaceContactForce_(T):
             model: TissueModel,
             shape: SurfaceShape,
             friction: float,
-            stiffness_map: Callable[[float, float], float] | None = None,
+            stiffness_map: StiffnessMap | None = None,
             stiffness_schedule: Callable[[float], float] | None = None,
             slip_speed: float = FRICTION_SLIP_SPEED,
+            sample_period: float = 1e-3,
             converter=None,
         ):
             LeafSystem_[T].__init__(self, converter=converter)
-            if isinstance(model, Fractional):
-                raise InvalidParameterError(
-                    "tissue.model",
-                    model.name,
-                    "a model with a continuous state on a 3-D surface (the fractional model "
-                    "runs on the default z-axis contact only)",
-                )
             self._source_plant = plant
             self._kinematics = ArmKinematics(plant if T is float else plant.ToScalarType[T]())
             self.model = model
@@ -168,21 +165,24 @@ def SurfaceContactForce_(T):
             self.friction = require_non_negative("surface.friction", friction)
             self.stiffness_map = stiffness_map
             self.stiffness_schedule = stiffness_schedule
+            self.sample_period = sample_period
             self.slip_speed = require_positive("slip_speed", slip_speed, "m/s")
             self._arm_state = self.DeclareVectorInputPort("arm_state", plant.num_multibody_states())
             self._surface_pose = self.DeclareVectorInputPort("surface_pose", SURFACE_POSE_SIZE)
-            if model.num_states:
-                self.DeclareContinuousState(model.num_states)
-                state_ticket = self.xc_ticket()
-            else:
-                state_ticket = self.nothing_ticket()
+            self._law = TissueLaw(
+                self,
+                model,
+                stiffness_map,
+                stiffness_schedule,
+                sample_period,
+                lambda context: self._contact.Eval(context)[4],
+            )
             # Geometry, contact law and friction in one evaluation per state, shared by every
             # output and by the integrator.
             self._contact = self.DeclareCacheEntry(
                 "tool tip on the surface",
                 ValueProducer(allocate=lambda: AbstractValue.Make(()), calc=self._calc_contact),
-                {self._arm_state.ticket(), self._surface_pose.ticket(), state_ticket}
-                | ({self.time_ticket()} if stiffness_schedule is not None else set()),
+                {self._arm_state.ticket(), self._surface_pose.ticket()} | self._law.tickets,
             )
             depends = {self._contact.ticket()}
             for name, size, calc in (
@@ -207,6 +207,7 @@ def SurfaceContactForce_(T):
                 other.stiffness_map,
                 other.stiffness_schedule,
                 other.slip_speed,
+                other.sample_period,
                 converter=converter,
             )
 
@@ -226,15 +227,8 @@ def SurfaceContactForce_(T):
             if T is float:
                 # Python floats: the contact law's scalar arithmetic is faster on them.
                 depth, rate = float(depth), float(rate)
-            scale = 1.0
-            if self.stiffness_map is not None:
-                scale = self.stiffness_map(contact.p_WoCo_W[0], contact.p_WoCo_W[1])
-            if self.stiffness_schedule is not None:
-                scale = scale * self.stiffness_schedule(context.get_time())
-            continuous = context.get_continuous_state_vector()
-            state = [continuous.GetAtIndex(i) for i in range(self.model.num_states)]
-            force, derivative, deformation = unilateral_contact(
-                self.model, depth, rate, state, scale
+            force, derivative, deformation = self._law.evaluate(
+                context, depth, rate, contact.p_WoCo_W[0], contact.p_WoCo_W[1]
             )
             if self.friction > 0.0:
                 tangential = coulomb_friction(
@@ -289,7 +283,7 @@ def SurfaceContactForce_(T):
 
         def initial_state(self, deformation: float = 0.0) -> np.ndarray:
             """The tissue state at rest under a held ``deformation`` (m)."""
-            return np.asarray(self.model.rest_state(deformation), dtype=float)
+            return self._law.initial_state(deformation)
 
     return Impl
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
@@ -17,6 +18,98 @@ from drake_aob.tissue.models import Fractional, TissueModel
 
 #: Stiffness of the tissue at a contact point relative to the model's: ``scale(x, y)``.
 StiffnessMap = Callable[[float, float], float]
+
+
+class TissueLaw:
+    """The tissue model on a contact LeafSystem: its state, and its unilateral force.
+
+    One evaluation for the z-axis contact (:class:`TissueContactForce`) and the 3-D contact
+    (:class:`~drake_aob.systems.surface_contact.SurfaceContactForce`), which differ only in
+    where the penetration comes from. Constructing it declares the model's state on
+    ``system``: continuous for the models that have one (KB and Maxwell: the lag force w, N;
+    Prony: one per branch), or for the fractional model one discrete group holding its
+    Grunwald-Letnikov history ``[sum_{j>=1} w_j x_{k+1-j}; x_k, x_{k-1}, ..., x_{k-m+1}]``,
+    updated every ``sample_period`` from ``deformation_of(context)``.
+
+    Args:
+        system: the contact LeafSystem (inside its ``_construct``).
+        model: the simulated tissue model.
+        stiffness_map: optional ``scale(x, y)`` of the stiffness at the contact point.
+        stiffness_schedule: optional ``scale(t)`` of the stiffness in time.
+        sample_period: history period of the fractional model, s.
+        deformation_of: the tissue deformation the system evaluates in a context, m (read
+            by the fractional model's history update).
+    """
+
+    def __init__(
+        self,
+        system,
+        model: TissueModel,
+        stiffness_map: StiffnessMap | None,
+        stiffness_schedule: Callable[[float], float] | None,
+        sample_period: float,
+        deformation_of: Callable[[Any], Any],
+    ) -> None:
+        self.model = model
+        self.stiffness_map = stiffness_map
+        self.stiffness_schedule = stiffness_schedule
+        self.sample_period = sample_period
+        self.fractional = isinstance(model, Fractional)
+        self._deformation_of = deformation_of
+        if self.fractional:
+            self._weights = model.weights(sample_period)
+            system.DeclareDiscreteState(self._weights.size)
+            system.DeclarePeriodicDiscreteUpdateEvent(sample_period, 0.0, self._update_history)
+            state_ticket = system.xd_ticket()
+        elif model.num_states:
+            system.DeclareContinuousState(model.num_states)
+            state_ticket = system.xc_ticket()
+        else:
+            state_ticket = system.nothing_ticket()
+        #: What the force depends on besides the system's inputs.
+        self.tickets = {state_ticket} | (
+            {system.time_ticket()} if stiffness_schedule is not None else set()
+        )
+
+    def evaluate(self, context, penetration, rate, x, y) -> tuple[Any, list[Any], Any]:
+        """``(force, state_derivative, deformation)`` at a penetration (m) and its rate (m/s),
+        the stiffness scaled at the contact point's world ``(x, y)`` (m); see
+        :func:`drake_aob.tissue.contact.unilateral_contact`."""
+        scale = 1.0
+        if self.stiffness_map is not None:
+            scale = self.stiffness_map(x, y)
+        if self.stiffness_schedule is not None:
+            scale = scale * self.stiffness_schedule(context.get_time())
+        if self.fractional:
+            return self._fractional_force(context, penetration, scale), [], penetration
+        continuous = context.get_continuous_state_vector()
+        state = [continuous.GetAtIndex(i) for i in range(self.model.num_states)]
+        return unilateral_contact(self.model, penetration, rate, state, scale)
+
+    def _fractional_force(self, context, penetration, scale):
+        if not penetration > 0.0:
+            return 0.0 * penetration
+        history = context.get_discrete_state_vector().GetAtIndex(0)
+        force = scale * self.model.G * (self._weights[0] * penetration + history)
+        return force if force > 0.0 else 0.0 * force
+
+    def _update_history(self, context, discrete_state):
+        penetration = self._deformation_of(context)
+        old = context.get_discrete_state_vector().CopyToVector()
+        history = np.empty_like(old)
+        history[2:] = old[1:-1]
+        history[1] = penetration if penetration > 0.0 else 0.0 * penetration
+        # The sum for the next interval: x_k becomes the j = 1 term.
+        history[0] = self._weights[1:] @ history[1:]
+        discrete_state.set_value(history)
+
+    def initial_state(self, deformation: float = 0.0) -> np.ndarray:
+        """The model's continuous state at rest under a held ``deformation`` (m)."""
+        if self.fractional:
+            raise InvalidParameterError(
+                "model", "fractional", "a model with a rest state (start unloaded)"
+            )
+        return np.asarray(self.model.rest_state(deformation), dtype=float)
 
 
 # float and AutoDiffXd only: the arithmetic is not symbolic (Expression is not offered).
@@ -69,25 +162,20 @@ def TissueContactForce_(T):
             self.sample_period = sample_period
             self._arm_state = self.DeclareVectorInputPort("arm_state", plant.num_multibody_states())
             self._surface_state = self.DeclareVectorInputPort("surface_state", 2)
-            self._fractional = isinstance(model, Fractional)
-            if self._fractional:
-                self._weights = model.weights(sample_period)
-                # [sum_{j>=1} w_j x_{k+1-j}; x_k, x_{k-1}, ..., x_{k-m+1}]
-                self.DeclareDiscreteState(self._weights.size)
-                self.DeclarePeriodicDiscreteUpdateEvent(sample_period, 0.0, self._update_history)
-                state_ticket = self.xd_ticket()
-            elif model.num_states:
-                self.DeclareContinuousState(model.num_states)
-                state_ticket = self.xc_ticket()
-            else:
-                state_ticket = self.nothing_ticket()
+            self._law = TissueLaw(
+                self,
+                model,
+                stiffness_map,
+                stiffness_schedule,
+                sample_period,
+                lambda context: self._contact.Eval(context)[4],
+            )
             # Kinematics and contact law in one evaluation per state, shared by every output and
             # by the integrator: (p, v, J^T F, f, deformation, state derivative).
             self._contact = self.DeclareCacheEntry(
                 "tool-tip kinematics and contact law",
                 ValueProducer(allocate=lambda: AbstractValue.Make(()), calc=self._calc_contact),
-                {self._arm_state.ticket(), self._surface_state.ticket(), state_ticket}
-                | ({self.time_ticket()} if stiffness_schedule is not None else set()),
+                {self._arm_state.ticket(), self._surface_state.ticket()} | self._law.tickets,
             )
             depends = {self._contact.ticket()}
             self.DeclareVectorOutputPort(
@@ -126,31 +214,13 @@ def TissueContactForce_(T):
                 # Python floats: the contact law's scalar arithmetic is several times faster on
                 # them than on numpy scalars.
                 penetration, rate = float(penetration), float(rate)
-            scale = 1.0
-            if self.stiffness_map is not None:
-                scale = self.stiffness_map(p_WoEo_W[0], p_WoEo_W[1])
-            if self.stiffness_schedule is not None:
-                scale = scale * self.stiffness_schedule(context.get_time())
-            if self._fractional:
-                force = self._fractional_force(context, penetration, scale)
-                derivative, deformation = [], penetration
-            else:
-                continuous = context.get_continuous_state_vector()
-                state = [continuous.GetAtIndex(i) for i in range(self.model.num_states)]
-                force, derivative, deformation = unilateral_contact(
-                    self.model, penetration, rate, state, scale
-                )
+            force, derivative, deformation = self._law.evaluate(
+                context, penetration, rate, p_WoEo_W[0], p_WoEo_W[1]
+            )
             # J^T [0, 0, f] is the Jacobian's z row times f.
             value.set_value(
                 (p_WoEo_W, v_WEo_W, jacobian[2] * force, force, deformation, derivative)
             )
-
-        def _fractional_force(self, context, penetration, scale):
-            if not penetration > 0.0:
-                return 0.0 * penetration
-            history = context.get_discrete_state_vector().GetAtIndex(0)
-            force = scale * self.model.G * (self._weights[0] * penetration + history)
-            return force if force > 0.0 else 0.0 * force
 
         def _calc_contact_force(self, context, output):
             output.SetAtIndex(0, self._contact.Eval(context)[3])
@@ -168,23 +238,9 @@ def TissueContactForce_(T):
         def DoCalcTimeDerivatives(self, context, derivatives):
             derivatives.get_mutable_vector().SetFromVector(self._contact.Eval(context)[5])
 
-        def _update_history(self, context, discrete_state):
-            penetration = self._contact.Eval(context)[4]
-            old = context.get_discrete_state_vector().CopyToVector()
-            history = np.empty_like(old)
-            history[2:] = old[1:-1]
-            history[1] = penetration if penetration > 0.0 else 0.0 * penetration
-            # The sum for the next interval: x_k becomes the j = 1 term.
-            history[0] = self._weights[1:] @ history[1:]
-            discrete_state.set_value(history)
-
         def initial_state(self, deformation: float = 0.0) -> np.ndarray:
             """The tissue state at rest under a held ``deformation`` (m)."""
-            if self._fractional:
-                raise InvalidParameterError(
-                    "model", "fractional", "a model with a rest state (start unloaded)"
-                )
-            return np.asarray(self.model.rest_state(deformation), dtype=float)
+            return self._law.initial_state(deformation)
 
     return Impl
 
