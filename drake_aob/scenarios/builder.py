@@ -962,7 +962,9 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
             loggers[name].set_name(f"log_{name}")
     if meshcat is not None:
         tip_xy = np.asarray(scenario.arm.tip_xy, dtype=float)
-        _add_visualization(builder, meshcat, plant.arm, systems["disturbance"], tip_xy)
+        _add_visualization(
+            builder, meshcat, plant.arm, systems["disturbance"], systems["tissue"], tip_xy
+        )
     diagram = builder.Build()
     diagram.set_name(f"drake_aob_{scenario.name}")
     return ClosedLoop(
@@ -1030,10 +1032,10 @@ def _add_rate_sources(
     return {"respiration_rate": respiration_port, "heart_rate": heart_port}
 
 
-def _add_visualization(builder, meshcat, arm, disturbance, tip_xy) -> None:
+def _add_visualization(builder, meshcat, arm, disturbance, tissue, tip_xy) -> None:
     from pydrake.visualization import ApplyVisualizationConfig, VisualizationConfig
 
-    from drake_aob.systems.visualization import TissueSurfaceVisualizer
+    from drake_aob.systems.visualization import SurfaceShapeVisualizer, TissueSurfaceVisualizer
 
     # The plant is named for the arm, not Drake's default "plant" that AddDefaultVisualization
     # looks up, so it is handed over (the diagram owns the LCM interface it creates).
@@ -1044,12 +1046,13 @@ def _add_visualization(builder, meshcat, arm, disturbance, tip_xy) -> None:
         scene_graph=builder.GetSubsystemByName("scene_graph"),
         meshcat=meshcat,
     )
-    visualizer = builder.AddNamedSystem(
-        "tissue_surface_visualizer", TissueSurfaceVisualizer(meshcat, tip_xy)
-    )
-    builder.Connect(
-        disturbance.GetOutputPort("surface_state"), visualizer.GetInputPort("surface_state")
-    )
+    if isinstance(tissue, SurfaceContactForce):
+        # The 3-D surface drawn as its shape, in its moving and tilting pose.
+        visualizer, port = SurfaceShapeVisualizer(meshcat, tissue.shape), "surface_pose"
+    else:
+        visualizer, port = TissueSurfaceVisualizer(meshcat, tip_xy), "surface_state"
+    builder.AddNamedSystem("tissue_surface_visualizer", visualizer)
+    builder.Connect(disturbance.GetOutputPort(port), visualizer.GetInputPort(port))
 
 
 def reference_time_constant(scenario: Scenario) -> float:
