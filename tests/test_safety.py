@@ -11,6 +11,7 @@ from drake_aob.design import safety
 from drake_aob.design.safety import SafetyLimits, supervise
 from drake_aob.errors import InvalidParameterError
 from drake_aob.faults import FAULT_KINDS, FaultSpec, parse_fault
+from drake_aob.scenarios.builder import build_closed_loop
 from drake_aob.scenarios.controllers import apply_controller
 from drake_aob.scenarios.experiment import compute_metrics, simulate
 from drake_aob.scenarios.scenario import preset
@@ -19,16 +20,18 @@ LIMITS = SafetyLimits()
 T = 1e-3
 
 
-def run_supervisor(readings, *, prediction=None, start_mode=safety.ENGAGED, rate=0.0):
+def run_supervisor(
+    readings, *, prediction=None, start_mode=safety.ENGAGED, rate=0.0, limits=LIMITS
+):
     """Feed a sequence of readings; return the modes, safe forces and commands."""
-    state = LIMITS.initial_state()
+    state = limits.initial_state()
     state[safety.MODE] = start_mode
     modes, safe, commands = [], [], []
     for k, reading in enumerate(readings):
         # No prediction by default: a bad sample is replaced by the last good one.
         predicted = math.nan if prediction is None else prediction[k]
         state, force, command = supervise(
-            LIMITS, state, k * T, reading, predicted, 0.7, rate, 10.0, T
+            limits, state, k * T, reading, predicted, 0.7, rate, 10.0, T
         )
         modes.append(int(state[safety.MODE]))
         safe.append(force)
@@ -73,6 +76,23 @@ def test_spikes_and_stale_readings_are_detected(edit, fault):
     assert safety.HOLD in modes and state[safety.FAULT] == fault
     assert np.max(safe) < 2.2  # the spike is not passed on
     assert modes[-1] == safety.ENGAGED
+
+
+def test_a_noise_free_simulated_reading_is_not_taken_for_a_stuck_sensor():
+    # A settled loop without sensor noise repeats its reading exactly (the static step at
+    # noise 0 did after 5.7 s, and the supervisor retracted the probe from the tissue).
+    settled = np.full(300, 2.0)
+    modes, _, _, _ = run_supervisor(settled)
+    assert safety.HOLD in modes  # what a real sensor's exact repeat is: stuck
+    modes, safe, _, _ = run_supervisor(settled, limits=SafetyLimits(stale_samples=None))
+    assert np.all(modes == safety.ENGAGED)
+    np.testing.assert_array_equal(safe, settled)
+    # The closed loop of a noise-free sensor runs without the stale test, a noisy one with it.
+    for noise, stale_samples in ((0.0, None), (0.02, LIMITS.stale_samples)):
+        scenario = preset("static")
+        scenario.sensor.noise_std = noise
+        limits = build_closed_loop(scenario).systems["supervisor"].limits
+        assert limits.stale_samples == stale_samples
 
 
 def test_an_innovation_beyond_the_limit_is_a_fault_only_while_engaged():

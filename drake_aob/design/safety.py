@@ -82,8 +82,10 @@ class SafetyLimits:
         retract (default 3).
     lookahead : float
         s ahead at which the reading's rate is projected against the limit (default 0.01).
-    stale_samples : int
-        Identical readings in a row that count as no new sample (default 20).
+    stale_samples : int or None
+        Identical readings in a row that count as no new sample (default 20). None: no stale
+        test, for a simulated reading without noise, which a settled loop repeats exactly (the
+        test cannot tell it from a stuck sensor).
     contact_force : float
         N: below it the tool is off the tissue (default 0.2).
     contact_loss_time : float
@@ -105,7 +107,7 @@ class SafetyLimits:
     innovation_limit: float = 1.0
     over_samples: int = 3
     lookahead: float = 0.01
-    stale_samples: int = 20
+    stale_samples: int | None = 20
     contact_force: float = 0.2
     contact_loss_time: float = 0.02
     hold_timeout: float = 0.2
@@ -130,7 +132,8 @@ class SafetyLimits:
             "speed_gain",
         ):
             require_positive(name, getattr(self, name))
-        require_positive("stale_samples", self.stale_samples)
+        if self.stale_samples is not None:
+            require_positive("stale_samples", self.stale_samples)
         require_positive("over_samples", self.over_samples)
 
     def initial_state(self, engaged: bool = False) -> NDArray[np.float64]:
@@ -170,7 +173,7 @@ def detect(
     if not math.isfinite(reading):
         return MISSING, 0
     count = int(state[STALE_COUNT]) + 1 if reading == state[PREVIOUS] else 0
-    if count >= limits.stale_samples:
+    if limits.stale_samples is not None and count >= limits.stale_samples:
         return STALE, count
     last_good = state[LAST_GOOD]
     if math.isfinite(last_good):

@@ -667,6 +667,7 @@ def add_controller_half(
     supervised: bool | None = None,
     posture: np.ndarray | None = None,
     approach: bool = False,
+    noise_free_reading: bool = False,
 ) -> ControllerHalf:
     """Add the scenario's controller half to ``builder`` (see :class:`ControllerHalf`).
 
@@ -681,6 +682,9 @@ def add_controller_half(
         approach: the supervisor approaches the tissue and engages at contact (a robot that
             starts off the tissue) instead of engaged from the start (the scenarios' tool
             touching the unloaded tissue).
+        noise_free_reading: the reading is a simulated sensor's without noise: the supervisor
+            runs no stale test (a settled loop repeats such a reading exactly; on a real
+            sensor, whose reading always carries noise, an exact repeat is a stuck sensor).
     """
     T = _checked(scenario)
     config = scenario.controller
@@ -732,6 +736,7 @@ def add_controller_half(
             innovation_limit=safety.innovation_limit,
             retract_speed=safety.retract_speed,
             approach_speed=safety.approach_speed,
+            stale_samples=None if noise_free_reading else SafetyLimits.stale_samples,
         )
         # The controlled run starts touching the unloaded tissue: the controller makes the
         # first contact, as unsupervised, so that a normal run is the same with the supervisor.
@@ -941,7 +946,12 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
     builder = DiagramBuilder()
     plant = add_plant_half(builder, scenario, with_scene_graph=meshcat is not None)
     controller = add_controller_half(
-        builder, scenario, plant.arm, motion=plant.motion, posture=plant.initial_positions
+        builder,
+        scenario,
+        plant.arm,
+        motion=plant.motion,
+        posture=plant.initial_positions,
+        noise_free_reading=scenario.sensor.noise_std == 0.0,
     )
     connect_halves(builder, plant, controller)
     osc = controller.systems["osc"]
