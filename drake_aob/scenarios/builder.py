@@ -560,7 +560,13 @@ def add_plant_half(
     compiled = scenario.implementation == "compiled"
     if geometry is not None:
         contact = SurfaceContactForce(
-            arm, tissue_model, geometry.shape, geometry.friction, stiffness_map, schedule
+            arm,
+            tissue_model,
+            geometry.shape,
+            geometry.friction,
+            stiffness_map,
+            schedule,
+            sample_period=T,
         )
     # The symbolic contact carries the 3-DOF arm's kinematics as expressions; a 7-DOF arm's
     # would be far larger (the Python contact evaluates them through the plant instead).
@@ -661,6 +667,7 @@ def add_controller_half(
     supervised: bool | None = None,
     posture: np.ndarray | None = None,
     approach: bool = False,
+    noise_free_reading: bool = False,
 ) -> ControllerHalf:
     """Add the scenario's controller half to ``builder`` (see :class:`ControllerHalf`).
 
@@ -675,6 +682,9 @@ def add_controller_half(
         approach: the supervisor approaches the tissue and engages at contact (a robot that
             starts off the tissue) instead of engaged from the start (the scenarios' tool
             touching the unloaded tissue).
+        noise_free_reading: the reading is a simulated sensor's without noise: the supervisor
+            runs no stale test (a settled loop repeats such a reading exactly; on a real
+            sensor, whose reading always carries noise, an exact repeat is a stuck sensor).
     """
     T = _checked(scenario)
     config = scenario.controller
@@ -726,6 +736,7 @@ def add_controller_half(
             innovation_limit=safety.innovation_limit,
             retract_speed=safety.retract_speed,
             approach_speed=safety.approach_speed,
+            stale_samples=None if noise_free_reading else SafetyLimits.stale_samples,
         )
         # The controlled run starts touching the unloaded tissue: the controller makes the
         # first contact, as unsupervised, so that a normal run is the same with the supervisor.
@@ -935,7 +946,12 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
     builder = DiagramBuilder()
     plant = add_plant_half(builder, scenario, with_scene_graph=meshcat is not None)
     controller = add_controller_half(
-        builder, scenario, plant.arm, motion=plant.motion, posture=plant.initial_positions
+        builder,
+        scenario,
+        plant.arm,
+        motion=plant.motion,
+        posture=plant.initial_positions,
+        noise_free_reading=scenario.sensor.noise_std == 0.0,
     )
     connect_halves(builder, plant, controller)
     osc = controller.systems["osc"]
@@ -956,7 +972,9 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
             loggers[name].set_name(f"log_{name}")
     if meshcat is not None:
         tip_xy = np.asarray(scenario.arm.tip_xy, dtype=float)
-        _add_visualization(builder, meshcat, plant.arm, systems["disturbance"], tip_xy)
+        _add_visualization(
+            builder, meshcat, plant.arm, systems["disturbance"], systems["tissue"], tip_xy
+        )
     diagram = builder.Build()
     diagram.set_name(f"drake_aob_{scenario.name}")
     return ClosedLoop(
@@ -1024,10 +1042,10 @@ def _add_rate_sources(
     return {"respiration_rate": respiration_port, "heart_rate": heart_port}
 
 
-def _add_visualization(builder, meshcat, arm, disturbance, tip_xy) -> None:
+def _add_visualization(builder, meshcat, arm, disturbance, tissue, tip_xy) -> None:
     from pydrake.visualization import ApplyVisualizationConfig, VisualizationConfig
 
-    from drake_aob.systems.visualization import TissueSurfaceVisualizer
+    from drake_aob.systems.visualization import SurfaceShapeVisualizer, TissueSurfaceVisualizer
 
     # The plant is named for the arm, not Drake's default "plant" that AddDefaultVisualization
     # looks up, so it is handed over (the diagram owns the LCM interface it creates).
@@ -1038,12 +1056,13 @@ def _add_visualization(builder, meshcat, arm, disturbance, tip_xy) -> None:
         scene_graph=builder.GetSubsystemByName("scene_graph"),
         meshcat=meshcat,
     )
-    visualizer = builder.AddNamedSystem(
-        "tissue_surface_visualizer", TissueSurfaceVisualizer(meshcat, tip_xy)
-    )
-    builder.Connect(
-        disturbance.GetOutputPort("surface_state"), visualizer.GetInputPort("surface_state")
-    )
+    if isinstance(tissue, SurfaceContactForce):
+        # The 3-D surface drawn as its shape, in its moving and tilting pose.
+        visualizer, port = SurfaceShapeVisualizer(meshcat, tissue.shape), "surface_pose"
+    else:
+        visualizer, port = TissueSurfaceVisualizer(meshcat, tip_xy), "surface_state"
+    builder.AddNamedSystem("tissue_surface_visualizer", visualizer)
+    builder.Connect(disturbance.GetOutputPort(port), visualizer.GetInputPort(port))
 
 
 def reference_time_constant(scenario: Scenario) -> float:
