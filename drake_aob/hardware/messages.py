@@ -15,7 +15,8 @@ import numpy as np
 from drake import lcmt_force_torque
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.lcm import SerializerInterface
 
 from drake_aob.errors import InvalidParameterError
 from drake_aob.systems.arm import ArmKinematics
@@ -44,16 +45,45 @@ class Clock(LeafSystem):
         output.SetAtIndex(0, time.time() if self.clock == "wall" else context.get_time())
 
 
-class ForceTorqueSender(LeafSystem):
-    """The force sensor's reading as an ``lcmt_force_torque`` message.
+#: The layout of a force/torque reading inside the Diagrams: [fz (N); timestamp (s)].
+READING_SIZE = 2
+
+
+class ForceTorqueSerializer(SerializerInterface):
+    """``lcmt_force_torque`` on the wire, a ``BasicVector`` [fz (N); timestamp (s)] in the
+    Diagram (for ``LcmSubscriberSystem`` / ``LcmPublisherSystem``).
 
     The message carries the force on the tool along the world z axis in ``fz`` (N, positive
     pressing into the tissue, the project's ``measured_force``); the other components are zero
     (a 6-axis sensor's bridge publishes them, the controller reads ``fz`` only). ``timestamp``
-    is in microseconds, like the drivers' ``utime``.
+    is in microseconds, like the drivers' ``utime``. Why not the message itself: a Python
+    message in a Diagram is deep-copied each time the subscriber's state or an input port is
+    read (about 60 us each on this machine, three times a cycle); a ``BasicVector`` is copied
+    in C++.
+    """
+
+    def __init__(self):
+        SerializerInterface.__init__(self)
+
+    def CreateDefaultValue(self) -> AbstractValue:
+        return AbstractValue.Make(BasicVector(READING_SIZE))
+
+    def Deserialize(self, buffer: bytes, abstract_value: AbstractValue) -> None:
+        message = lcmt_force_torque.decode(buffer)
+        abstract_value.get_mutable_value().SetFromVector([message.fz, message.timestamp * 1e-6])
+
+    def Serialize(self, abstract_value: AbstractValue) -> bytes:
+        force, stamp = abstract_value.get_value().get_value()
+        message = lcmt_force_torque()
+        message.timestamp, message.fz = round(stamp * 1e6), float(force)
+        return message.encode()
+
+
+class ForceTorqueSender(LeafSystem):
+    """The force sensor's reading, for a publisher with a :class:`ForceTorqueSerializer`.
 
     Input ports:   measured_force (N), time (s)
-    Output ports:  lcmt_force_torque (abstract)
+    Output ports:  force_torque_reading (abstract: BasicVector [fz; timestamp])
     """
 
     def __init__(self):
@@ -61,45 +91,41 @@ class ForceTorqueSender(LeafSystem):
         self._force = self.DeclareVectorInputPort("measured_force", 1)
         self._time = self.DeclareVectorInputPort("time", 1)
         self.DeclareAbstractOutputPort(
-            "lcmt_force_torque",
-            lambda: AbstractValue.Make(lcmt_force_torque()),
-            self._calc_message,
+            "force_torque_reading",
+            lambda: AbstractValue.Make(BasicVector(READING_SIZE)),
+            self._calc_reading,
         )
 
-    def _calc_message(self, context, output):
-        message = lcmt_force_torque()
-        message.timestamp = round(self._time.Eval(context)[0] * 1e6)
-        message.fz = float(self._force.Eval(context)[0])
-        output.set_value(message)
+    def _calc_reading(self, context, output):
+        output.get_mutable_value().SetFromVector(
+            [self._force.Eval(context)[0], self._time.Eval(context)[0]]
+        )
 
 
 class ForceTorqueReceiver(LeafSystem):
-    """An ``lcmt_force_torque`` message (see :class:`ForceTorqueSender`) as the reading.
+    """The reading of a subscriber with a :class:`ForceTorqueSerializer` as vector ports.
 
     Before the first message the stamp is zero (the watchdog counts no sample).
 
-    Input ports:   lcmt_force_torque (abstract)
+    Input ports:   force_torque_reading (abstract: BasicVector [fz; timestamp])
     Output ports:  measured_force (N), time_measured (s: the message's ``timestamp``)
     """
 
     def __init__(self):
         super().__init__()
-        self._message = self.DeclareAbstractInputPort(
-            "lcmt_force_torque", AbstractValue.Make(lcmt_force_torque())
+        self._reading = self.DeclareAbstractInputPort(
+            "force_torque_reading", AbstractValue.Make(BasicVector(READING_SIZE))
         )
-        depends = {self._message.ticket()}
-        self.DeclareVectorOutputPort(
-            "measured_force", 1, self._calc_force, prerequisites_of_calc=depends
-        )
-        self.DeclareVectorOutputPort(
-            "time_measured", 1, self._calc_time, prerequisites_of_calc=depends
-        )
-
-    def _calc_force(self, context, output):
-        output.SetAtIndex(0, self._message.Eval(context).fz)
-
-    def _calc_time(self, context, output):
-        output.SetAtIndex(0, self._message.Eval(context).timestamp * 1e-6)
+        depends = {self._reading.ticket()}
+        for index, name in enumerate(("measured_force", "time_measured")):
+            self.DeclareVectorOutputPort(
+                name,
+                1,
+                lambda context, output, index=index: output.SetAtIndex(
+                    0, self._reading.Eval(context).GetAtIndex(index)
+                ),
+                prerequisites_of_calc=depends,
+            )
 
 
 class DriverGravity(LeafSystem):

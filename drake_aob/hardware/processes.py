@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from drake import lcmt_force_torque, lcmt_iiwa_command, lcmt_iiwa_status
+from drake import lcmt_iiwa_command, lcmt_iiwa_status
 from pydrake.lcm import DrakeLcm
 from pydrake.manipulation import (
     IiwaCommandReceiver,
@@ -52,6 +52,7 @@ from drake_aob.hardware.messages import (
     DriverGravity,
     ForceTorqueReceiver,
     ForceTorqueSender,
+    ForceTorqueSerializer,
     ToolTipKinematics,
 )
 from drake_aob.hardware.robots import FORCE_CHANNEL, RobotDriver
@@ -154,7 +155,7 @@ def add_controller_side(
     tool = add("tool_tip_kinematics", ToolTipKinematics(arm_model))
     connect(arm_state.get_output_port(), tool.get_input_port())
     force_subscriber = add(
-        "force_subscriber", LcmSubscriberSystem.Make(channels.force, lcmt_force_torque, lcm)
+        "force_subscriber", LcmSubscriberSystem(channels.force, ForceTorqueSerializer(), lcm)
     )
     systems["force_receiver"] = force = add("force_receiver", ForceTorqueReceiver())
     connect(force_subscriber.get_output_port(), force.get_input_port())
@@ -275,10 +276,10 @@ def add_robot_side(
     connect(stamp.get_output_port(), force.GetInputPort("time"))
     force_publisher = add(
         "force_publisher",
-        LcmPublisherSystem.Make(
-            channels.force,
-            lcmt_force_torque,
-            publish_lcm,
+        LcmPublisherSystem(
+            channel=channels.force,
+            serializer=ForceTorqueSerializer(),
+            lcm=publish_lcm,
             publish_period=T,
             publish_offset=lead,
         ),
