@@ -25,7 +25,7 @@ import numpy as np
 from drake import lcmt_force_torque, lcmt_iiwa_status
 from pydrake.lcm import DrakeLcm
 
-from drake_aob.hardware.processes import MESSAGE_LEAD, Channels
+from drake_aob.hardware.processes import Channels
 from drake_aob.hardware.realtime import build_controller_process
 from drake_aob.hardware.robots import robot_driver
 from drake_aob.robots import arm_model
@@ -88,7 +88,7 @@ def measure(robot: str, cycles: int, profile: cProfile.Profile | None) -> dict[s
         if profile is not None:
             profile.enable()
         begin = time.thread_time()
-        simulator.AdvanceTo(k * T + MESSAGE_LEAD)
+        simulator.AdvanceTo(k * T)
         times.append(time.thread_time() - begin)
         if profile is not None:
             profile.disable()

@@ -14,9 +14,11 @@ ports, so that the simulated and the hardware loops are one code path::
                       controller half --joint_torque--> DriverGravity(remove)
                           --> IiwaCommandSender (position and torque) --> lcmt_iiwa_command
 
-Status and force messages leave :data:`MESSAGE_LEAD` before each control sample and commands
-just as long after it, so that a sample sees the newest status and its command leaves in the
-same period. The command's ``utime`` echoes the status it answers: the status-to-command
+Status and force messages leave :data:`MESSAGE_LEAD` before each control sample, so that a
+sample sees the newest status; the command leaves at the sample itself, right after the
+sample's updates (Drake publishes after the updates of the same time), so a cycle of the
+controller is one step of its Simulator and nothing upstream of the command is computed twice.
+The command's ``utime`` echoes the status it answers: the status-to-command
 latency is measured from the two stamps.
 """
 
@@ -67,7 +69,7 @@ from drake_aob.scenarios.builder import (
 from drake_aob.scenarios.scenario import Scenario
 from drake_aob.systems.arm import add_arm
 
-#: How long before a control sample the robot's messages leave, and after it the command, s.
+#: How long before a control sample the robot's status and force messages leave, s.
 MESSAGE_LEAD = 1e-5
 
 
@@ -189,7 +191,6 @@ def add_controller_side(
             lcmt_iiwa_command,
             lcm,
             publish_period=T,
-            publish_offset=MESSAGE_LEAD,
             use_cpp_serializer=True,
         ),
     )

@@ -29,7 +29,6 @@ from drake_aob.errors import DrakeAobError
 from drake_aob.hardware.lcmlog import LcmLogWriter
 from drake_aob.hardware.link import FaultyLink, LinkFault
 from drake_aob.hardware.processes import (
-    MESSAGE_LEAD,
     Channels,
     ControllerSide,
     RobotSide,
@@ -273,7 +272,7 @@ def _control(process, duration, retract_time, report, status) -> bool:
         try:
             loop.wait()
             k += 1
-            loop.timed(lambda k=k: simulator.AdvanceTo(k * T + MESSAGE_LEAD))
+            loop.timed(lambda k=k: simulator.AdvanceTo(k * T))
         except KeyboardInterrupt:
             if interrupted:  # a second Ctrl-C: stop at once
                 break
