@@ -512,8 +512,13 @@ def RedundantOperationalSpaceController_(T):
 
         def _held_law(self, arm_state, measured_force, normal):
             tau_0, b, qdd_0, qdd_b, monitored = self._law(arm_state, measured_force, normal)
-            v = list(arm_state[self._kinematics.num_positions :])
-            bounds = self.command_bounds(tau_0, b, v, list(qdd_0), list(qdd_b))
+            v = arm_state[self._kinematics.num_positions :]
+            # Lists of Python floats (tolist; of AutoDiffXd objects, list): the bounds' scalar
+            # loop is several times slower on numpy scalars, and gives the same numbers.
+            as_list = list if T is AutoDiffXd else np.ndarray.tolist
+            bounds = command_bounds(
+                self, *(as_list(values) for values in (tau_0, b, v, qdd_0, qdd_b))
+            )
             return np.concatenate([tau_0, b, bounds, monitored])
 
         def _update_torque(self, context, discrete_state):
