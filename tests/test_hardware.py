@@ -19,7 +19,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from drake import lcmt_force_torque, lcmt_iiwa_command, lcmt_iiwa_status
+from drake import (
+    lcmt_force_torque,
+    lcmt_iiwa_command,
+    lcmt_iiwa_status,
+    lcmt_panda_command,
+    lcmt_panda_status,
+)
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import EventStatus
@@ -28,6 +34,7 @@ from drake_aob.design.safety import HOLD, MODES
 from drake_aob.errors import InvalidParameterError
 from drake_aob.hardware.lcmlog import read_lcm_log
 from drake_aob.hardware.link import FaultyLink, parse_link_fault
+from drake_aob.hardware.messages import message_utime, restamped
 from drake_aob.hardware.processes import Channels, build_lockstep
 from drake_aob.hardware.realtime import HOLD_TIME, build_controller_process, run_controller
 from drake_aob.hardware.robots import robot_driver
@@ -69,7 +76,7 @@ def run_lockstep(scenario, faults=()):
     }
 
 
-@pytest.mark.parametrize("arm", ["probe_arm", "iiwa14"])
+@pytest.mark.parametrize("arm", ["probe_arm", "iiwa14", "panda"])
 def test_lockstep_over_memq_follows_the_single_diagram(arm):
     scenario = short_breathing(arm=arm)
     direct_times, direct = simulate(scenario).signal("contact_force")
@@ -261,15 +268,60 @@ def test_run_without_status_is_one_line_and_exit_2(run_cli):
     assert err.count("\n") == 1 and "IIWA_STATUS" in err and "memq://" in err
 
 
-def test_run_refuses_robots_without_a_model_and_existing_logs(run_cli, tmp_path):
-    code, _, err = run_cli("run", "--robot", "panda", "--lcm", "memq://")
-    assert code == 2 and "--robot" in err and err.count("\n") == 1
+def test_run_refuses_an_existing_log(run_cli, tmp_path):
     existing = tmp_path / "old.lcmlog"
     existing.write_bytes(b"kept")
     code, _, err = run_cli(
         "run", "--robot", "probe_arm", "--lcm", "memq://", "--log", str(existing)
     )
     assert code == 2 and "--overwrite" in err and existing.read_bytes() == b"kept"
+
+
+def test_restamping_replaces_only_the_utime():
+    command = lcmt_panda_command()
+    command.utime, command.num_joint_torque, command.joint_torque = 5, 2, [1.5, -2.0]
+    data = restamped(command.encode(), 1_700_000_000_123_456)
+    assert message_utime(data) == 1_700_000_000_123_456
+    decoded = lcmt_panda_command.decode(data)
+    assert decoded.utime == 1_700_000_000_123_456 and list(decoded.joint_torque) == [1.5, -2.0]
+
+
+def test_panda_commands_are_torques_stamped_with_the_wall_clock():
+    panda = robot_driver("panda")
+    scenario = preset("breathing")
+    scenario.arm.model = "panda"
+    lcm = DrakeLcm("memq://")
+    process = build_controller_process(scenario, panda, lcm, Channels.of(panda))
+    commands = []
+    lcm.Subscribe("PANDA_COMMAND", lambda data: commands.append(lcmt_panda_command.decode(data)))
+    status = lcmt_panda_status()
+    status.utime, status.num_joints = round(time.time() * 1e6), 7
+    for name in lcmt_panda_status.__slots__[2:10]:
+        setattr(status, name, [0.0] * 7)
+    status.joint_position = list(process.side.controller.systems["osc"].posture)
+    force = lcmt_force_torque()
+    force.timestamp, force.fz = status.utime, 1.0
+    lcm.Publish("PANDA_STATUS", status.encode())
+    lcm.Publish("FORCE_TORQUE", force.encode())
+    lcm.HandleSubscriptions(0)
+    context = process.simulator.get_mutable_context()
+    process.side.set_initial_conditions(context, np.r_[status.joint_position, [0.0] * 7])
+    process.simulator.Initialize()
+    for k in range(1, 4):
+        process.simulator.AdvanceTo(k * scenario.sample_period)
+        process.side.forward_commands()
+    lcm.HandleSubscriptions(0)
+    assert len(commands) >= 3
+    now = time.time() * 1e6
+    for command in commands:
+        # Torque mode (PandaControlMode.kTorque), 7 torques, the wall clock's utime (the
+        # Diagram's time would be a few ms after the epoch).
+        assert command.control_mode_expected == 4 and command.num_joint_torque == 7
+        assert command.num_joint_position == 0 and np.all(np.isfinite(command.joint_torque))
+        assert abs(command.utime - now) < 5e6
+    watchdog = process.side.systems["status_time"]
+    stamp = watchdog.GetOutputPort("time_measured").Eval(watchdog.GetMyContextFromRoot(context))
+    assert stamp[0] == pytest.approx(status.utime * 1e-6, abs=1e-6)
 
 
 def namespace_available() -> str | None:

@@ -79,7 +79,6 @@ def link_setup(arguments: argparse.Namespace):
     from drake_aob.hardware.robots import robot_driver
 
     driver = robot_driver(arguments.robot)
-    driver.check_supported()
     if arguments.duration is not None:
         require_positive("--duration", arguments.duration, "s")
     # --duration is the time on the robot, not the scenario's: its metrics window stays.

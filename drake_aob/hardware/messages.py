@@ -9,6 +9,7 @@ compensates itself, the tool tip that the controller computes from the joints, a
 
 from __future__ import annotations
 
+import struct
 import time
 
 import numpy as np
@@ -102,22 +103,27 @@ class ForceTorqueSender(LeafSystem):
         )
 
 
-class ForceTorqueReceiver(LeafSystem):
-    """The reading of a subscriber with a :class:`ForceTorqueSerializer` as vector ports.
+class ReadingReceiver(LeafSystem):
+    """A subscriber's ``BasicVector`` reading (:class:`ForceTorqueSerializer`,
+    :class:`UtimeSerializer`) as vector ports of one entry each.
 
-    Before the first message the stamp is zero (the watchdog counts no sample).
+    Before the first message every entry is zero (the watchdog counts no sample).
 
-    Input ports:   force_torque_reading (abstract: BasicVector [fz; timestamp])
-    Output ports:  measured_force (N), time_measured (s: the message's ``timestamp``)
+    Input ports:   ``input_name`` (abstract: BasicVector, one entry per output)
+    Output ports:  ``output_names``, in the reading's order
+
+    Args:
+        input_name: the input port's name.
+        output_names: one output port per entry of the reading.
     """
 
-    def __init__(self):
+    def __init__(self, input_name: str, output_names: tuple[str, ...]):
         super().__init__()
         self._reading = self.DeclareAbstractInputPort(
-            "force_torque_reading", AbstractValue.Make(BasicVector(READING_SIZE))
+            input_name, AbstractValue.Make(BasicVector(len(output_names)))
         )
         depends = {self._reading.ticket()}
-        for index, name in enumerate(("measured_force", "time_measured")):
+        for index, name in enumerate(output_names):
             self.DeclareVectorOutputPort(
                 name,
                 1,
@@ -126,6 +132,55 @@ class ForceTorqueReceiver(LeafSystem):
                 ),
                 prerequisites_of_calc=depends,
             )
+
+
+def ForceTorqueReceiver() -> ReadingReceiver:
+    """The reading of a subscriber with a :class:`ForceTorqueSerializer`.
+
+    Input ports:   force_torque_reading (abstract: BasicVector [fz; timestamp])
+    Output ports:  measured_force (N), time_measured (s: the message's ``timestamp``)
+    """
+    return ReadingReceiver("force_torque_reading", ("measured_force", "time_measured"))
+
+
+#: An encoded message of the drivers' types (lcmt_iiwa_*, lcmt_panda_*) starts with its 8-byte
+#: fingerprint, then its first field, ``utime`` (big-endian int64, us).
+_UTIME = struct.Struct(">q")
+_UTIME_OFFSET = 8
+
+
+def message_utime(data: bytes) -> int:
+    """The ``utime`` (us) of an encoded driver message, without decoding the rest."""
+    return _UTIME.unpack_from(data, _UTIME_OFFSET)[0]
+
+
+def restamped(data: bytes, utime: int) -> bytes:
+    """The encoded driver message with its ``utime`` replaced (us).
+
+    Drake's Panda converters stamp their messages with the Diagram's time; drake-franka-driver
+    refuses commands whose ``utime`` is off its wall clock (``--expire_sec``), so the
+    processes restamp on the way to the wire.
+    """
+    stamped = bytearray(data)
+    _UTIME.pack_into(stamped, _UTIME_OFFSET, utime)
+    return bytes(stamped)
+
+
+class UtimeSerializer(SerializerInterface):
+    """Subscribes to the ``utime`` of a driver's messages only: a ``BasicVector`` [utime (s)]
+    (the Panda's status receiver has no time port; the iiwa's has)."""
+
+    def __init__(self):
+        SerializerInterface.__init__(self)
+
+    def CreateDefaultValue(self) -> AbstractValue:
+        return AbstractValue.Make(BasicVector(1))
+
+    def Deserialize(self, buffer: bytes, abstract_value: AbstractValue) -> None:
+        abstract_value.get_mutable_value().SetAtIndex(0, message_utime(buffer) * 1e-6)
+
+    def Serialize(self, abstract_value: AbstractValue) -> bytes:
+        raise TypeError("UtimeSerializer only subscribes (a stamp alone is no message)")
 
 
 class DriverGravity(LeafSystem):

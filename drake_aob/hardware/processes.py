@@ -24,11 +24,12 @@ latency is measured from the two stamps.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from drake import lcmt_iiwa_command, lcmt_iiwa_status
+from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_panda_command, lcmt_panda_status
 from pydrake.lcm import DrakeLcm
 from pydrake.manipulation import (
     IiwaCommandReceiver,
@@ -36,6 +37,11 @@ from pydrake.manipulation import (
     IiwaControlMode,
     IiwaStatusReceiver,
     IiwaStatusSender,
+    PandaCommandReceiver,
+    PandaCommandSender,
+    PandaControlMode,
+    PandaStatusReceiver,
+    PandaStatusSender,
 )
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
@@ -55,7 +61,10 @@ from drake_aob.hardware.messages import (
     ForceTorqueReceiver,
     ForceTorqueSender,
     ForceTorqueSerializer,
+    ReadingReceiver,
     ToolTipKinematics,
+    UtimeSerializer,
+    restamped,
 )
 from drake_aob.hardware.robots import FORCE_CHANNEL, RobotDriver
 from drake_aob.hardware.watchdog import LinkWatchdog
@@ -101,14 +110,22 @@ class ControllerSide:
     Attributes:
         controller: the controller half.
         arm_model: the plant its law computes with.
-        systems: the LCM-side systems by key ("status_receiver", "force_receiver",
-            "watchdog", "shutdown", "command_publisher").
+        systems: the LCM-side systems by key ("status_receiver", "status_time" (its
+            ``time_measured`` port: the status's stamp), "force_receiver", "watchdog",
+            "shutdown", "command_publisher").
     """
 
     controller: ControllerHalf
     arm_model: MultibodyPlant
     systems: dict[str, Any]
     _model_owner: Diagram = field(repr=False)
+    _relay: DrakeLcm | None = field(default=None, repr=False)
+
+    def forward_commands(self) -> None:
+        """Send the commands published since the last call, restamped with the wall clock
+        (the Panda's; nothing to do for the iiwa, whose commands echo the status stamp)."""
+        if self._relay is not None:
+            self._relay.HandleSubscriptions(0)
 
     def set_initial_conditions(self, context: Context, arm_state: np.ndarray) -> None:
         """Start the law at the measured ``arm_state``, off the tissue (no force)."""
@@ -131,12 +148,15 @@ def add_controller_side(
     *,
     stale_after: float = 5e-3,
     approach: bool = True,
+    clock: str = "wall",
 ) -> ControllerSide:
     """Add the controller side (supervisor always on) to ``builder``; the caller adds one
     ``LcmInterfaceSystem`` for ``lcm``, first (see :func:`build_lockstep`). With ``approach``
     (a robot) the supervisor makes the first contact at its approach speed; without, the
-    controller is in charge from the start, as in ``simulate``."""
-    driver.check_supported()
+    controller is in charge from the start, as in ``simulate``. With ``clock="wall"`` the
+    Panda's commands are stamped with the wall clock (call
+    :meth:`ControllerSide.forward_commands` after each step); with ``"simulation"`` with the
+    Diagram's time."""
     T = scenario.sample_period
     arm_model, owner = load_arm_model(scenario)
     controller = add_controller_half(
@@ -145,15 +165,11 @@ def add_controller_side(
     n = arm_model.num_positions()
     add, connect = builder.AddNamedSystem, builder.Connect
     systems: dict[str, Any] = {}
-    subscriber = add(
-        "status_subscriber",
-        LcmSubscriberSystem.Make(channels.status, lcmt_iiwa_status, lcm, use_cpp_serializer=True),
-    )
-    systems["status_receiver"] = status = add("status_receiver", IiwaStatusReceiver(n))
-    connect(subscriber.get_output_port(), status.get_input_port())
+    status = _add_status_receiver(builder, driver, lcm, channels.status, n)
+    systems["status_receiver"], systems["status_time"] = status.receiver, status.time
     arm_state = add("arm_state", Multiplexer([n, n]))
-    connect(status.GetOutputPort("position_measured"), arm_state.get_input_port(0))
-    connect(status.GetOutputPort("velocity_estimated"), arm_state.get_input_port(1))
+    connect(status.position, arm_state.get_input_port(0))
+    connect(status.velocity, arm_state.get_input_port(1))
     tool = add("tool_tip_kinematics", ToolTipKinematics(arm_model))
     connect(arm_state.get_output_port(), tool.get_input_port())
     force_subscriber = add(
@@ -165,7 +181,7 @@ def add_controller_side(
     systems["shutdown"] = shutdown = add("shutdown_request", ConstantVectorSource([0.0]))
     connect(force.GetOutputPort("measured_force"), watchdog.GetInputPort("measured_force"))
     connect(force.GetOutputPort("time_measured"), watchdog.GetInputPort("force_time"))
-    connect(status.GetOutputPort("time_measured"), watchdog.GetInputPort("status_time"))
+    connect(status.time.GetOutputPort("time_measured"), watchdog.GetInputPort("status_time"))
     connect(shutdown.get_output_port(), watchdog.GetInputPort("shutdown"))
     sources = {
         "arm_state": arm_state.get_output_port(),
@@ -178,24 +194,101 @@ def add_controller_side(
     gravity = add("gravity_removed", DriverGravity(arm_model, "remove"))
     connect(controller.outputs["joint_torque"], gravity.GetInputPort("joint_torque"))
     connect(arm_state.get_output_port(), gravity.GetInputPort("arm_state"))
-    # Position and torque: the iiwa driver needs positions with the torques (it copies them
-    # without a length check); the measured ones leave its joint impedance nothing to pull.
-    sender = add("command_sender", IiwaCommandSender(n, IiwaControlMode.kPositionAndTorque))
-    connect(status.GetOutputPort("position_measured"), sender.GetInputPort("position"))
-    connect(gravity.get_output_port(), sender.GetInputPort("torque"))
-    connect(status.GetOutputPort("time_measured"), sender.GetInputPort("time"))
-    systems["command_publisher"] = publisher = add(
+    systems["command_publisher"], relay = _add_command_sender(
+        builder, driver, lcm, channels.command, T, gravity.get_output_port(), status, clock
+    )
+    return ControllerSide(controller, arm_model, systems, owner, relay)
+
+
+@dataclass(frozen=True)
+class StatusPorts:
+    """What the controller reads of the driver's status: the receiver and its ports."""
+
+    receiver: Any
+    position: Any
+    velocity: Any
+    time: Any  # a system with a ``time_measured`` output port (s)
+
+
+def _add_status_receiver(
+    builder: DiagramBuilder, driver: RobotDriver, lcm: DrakeLcm, channel: str, n: int
+) -> StatusPorts:
+    """Drake's status subscriber and receiver of the robot's driver."""
+    add, connect = builder.AddNamedSystem, builder.Connect
+    message = lcmt_iiwa_status if driver.messages == "iiwa" else lcmt_panda_status
+    subscriber = add(
+        "status_subscriber",
+        LcmSubscriberSystem.Make(channel, message, lcm, use_cpp_serializer=True),
+    )
+    if driver.messages == "iiwa":
+        receiver = add("status_receiver", IiwaStatusReceiver(n))
+        connect(subscriber.get_output_port(), receiver.get_input_port())
+        return StatusPorts(
+            receiver,
+            receiver.GetOutputPort("position_measured"),
+            receiver.GetOutputPort("velocity_estimated"),
+            receiver,
+        )
+    receiver = add("status_receiver", PandaStatusReceiver(n))
+    connect(subscriber.get_output_port(), receiver.get_input_port())
+    # PandaStatusReceiver has no time port: a second subscriber reads the stamp alone.
+    stamp_subscriber = add(
+        "status_stamp_subscriber", LcmSubscriberSystem(channel, UtimeSerializer(), lcm)
+    )
+    stamp = add("status_time", ReadingReceiver("message_time", ("time_measured",)))
+    connect(stamp_subscriber.get_output_port(), stamp.get_input_port())
+    return StatusPorts(
+        receiver,
+        receiver.GetOutputPort("position_measured"),
+        receiver.GetOutputPort("velocity_measured"),
+        stamp,
+    )
+
+
+def _add_command_sender(
+    builder: DiagramBuilder,
+    driver: RobotDriver,
+    lcm: DrakeLcm,
+    channel: str,
+    period: float,
+    torque,
+    status: StatusPorts,
+    clock: str,
+) -> tuple[Any, DrakeLcm | None]:
+    """Drake's command sender of the robot's driver and its publisher, and the bus that
+    restamps the Panda's commands on the way to ``lcm`` (None: published directly)."""
+    add, connect = builder.AddNamedSystem, builder.Connect
+    if driver.messages == "iiwa":
+        # Position and torque: the iiwa driver needs positions with the torques (it copies
+        # them without a length check); the measured ones leave its joint impedance nothing
+        # to pull. The command's utime echoes the status it answers.
+        n = torque.size()
+        sender = add("command_sender", IiwaCommandSender(n, IiwaControlMode.kPositionAndTorque))
+        connect(status.position, sender.GetInputPort("position"))
+        connect(torque, sender.GetInputPort("torque"))
+        connect(status.time.GetOutputPort("time_measured"), sender.GetInputPort("time"))
+        message, relay, bus = lcmt_iiwa_command, None, lcm
+    else:
+        # Torque mode: libfranka adds the gravity compensation (the torque leaves it out).
+        sender = add("command_sender", PandaCommandSender(torque.size(), PandaControlMode.kTorque))
+        connect(torque, sender.GetInputPort("torque"))
+        message = lcmt_panda_command
+        # PandaCommandSender stamps the Diagram's time; the driver wants its wall clock.
+        relay = DrakeLcm("memq://") if clock == "wall" else None
+        bus = lcm if relay is None else relay
+        if relay is not None:
+            relay.Subscribe(
+                channel,
+                lambda data: lcm.Publish(channel, restamped(data, round(time.time() * 1e6))),
+            )
+    publisher = add(
         "command_publisher",
         LcmPublisherSystem.Make(
-            channels.command,
-            lcmt_iiwa_command,
-            lcm,
-            publish_period=T,
-            use_cpp_serializer=True,
+            channel, message, bus, publish_period=period, use_cpp_serializer=True
         ),
     )
     connect(sender.get_output_port(), publisher.get_input_port())
-    return ControllerSide(controller, arm_model, systems, owner)
+    return publisher, relay
 
 
 @dataclass
@@ -206,10 +299,12 @@ class RobotSide:
         plant: the plant half.
         systems: the LCM-side systems by key ("command_receiver", "status_publisher",
             "force_publisher").
+        command_time: the output port of the newest command's ``utime`` (s).
     """
 
     plant: PlantHalf
     systems: dict[str, Any]
+    command_time: Any  # the output port of the newest command's stamp (s)
 
     def set_initial_conditions(self, context: Context) -> None:
         self.plant.set_initial_conditions(context)
@@ -227,44 +322,66 @@ def add_robot_side(
 ) -> RobotSide:
     """Add the stand-in robot to ``builder``: it reads commands from ``lcm`` (the caller adds
     its ``LcmInterfaceSystem``) and publishes status and force on ``publish_lcm``."""
-    driver.check_supported()
     T = scenario.sample_period
     plant = add_plant_half(builder, scenario)
     arm = plant.arm
     n = arm.num_positions()
     add, connect = builder.AddNamedSystem, builder.Connect
-    subscriber = add(
-        "command_subscriber",
-        LcmSubscriberSystem.Make(channels.command, lcmt_iiwa_command, lcm, use_cpp_serializer=True),
-    )
-    command = add("command_receiver", IiwaCommandReceiver(n, IiwaControlMode.kPositionAndTorque))
-    connect(subscriber.get_output_port(), command.GetInputPort("lcmt_iiwa_command"))
     joints = add("joints", Demultiplexer([n, n]))
     connect(plant.outputs["arm_state"], joints.get_input_port())
-    connect(joints.get_output_port(0), command.GetInputPort("position_measured"))
+    position, velocity = joints.get_output_port(0), joints.get_output_port(1)
+    message = lcmt_iiwa_command if driver.messages == "iiwa" else lcmt_panda_command
+    subscriber = add(
+        "command_subscriber",
+        LcmSubscriberSystem.Make(channels.command, message, lcm, use_cpp_serializer=True),
+    )
+    if driver.messages == "iiwa":
+        command = add(
+            "command_receiver", IiwaCommandReceiver(n, IiwaControlMode.kPositionAndTorque)
+        )
+        command_time = command.GetOutputPort("time")
+    else:
+        command = add("command_receiver", PandaCommandReceiver(n, PandaControlMode.kTorque))
+        # PandaCommandReceiver has no time port: a second subscriber reads the stamp alone.
+        stamp_subscriber = add(
+            "command_stamp_subscriber",
+            LcmSubscriberSystem(channels.command, UtimeSerializer(), lcm),
+        )
+        stamp_receiver = add("command_time", ReadingReceiver("message_time", ("time_measured",)))
+        connect(stamp_subscriber.get_output_port(), stamp_receiver.get_input_port())
+        command_time = stamp_receiver.GetOutputPort("time_measured")
+    connect(subscriber.get_output_port(), command.GetInputPort(f"lcmt_{driver.messages}_command"))
+    connect(position, command.GetInputPort("position_measured"))
+    torque = command.GetOutputPort("torque")
     # The driver's gravity compensation: the commanded torque leaves it out.
     gravity = add("driver_gravity_compensation", DriverGravity(arm, "add"))
-    connect(command.GetOutputPort("torque"), gravity.GetInputPort("joint_torque"))
+    connect(torque, gravity.GetInputPort("joint_torque"))
     connect(plant.outputs["arm_state"], gravity.GetInputPort("arm_state"))
     connect(gravity.get_output_port(), plant.inputs["joint_torque"])
     stamp = add("clock", Clock(clock))
-    status = add("status_sender", IiwaStatusSender(n))
-    connect(command.GetOutputPort("position"), status.GetInputPort("position_commanded"))
-    connect(joints.get_output_port(0), status.GetInputPort("position_measured"))
-    connect(joints.get_output_port(1), status.GetInputPort("velocity_estimated"))
-    connect(command.GetOutputPort("torque"), status.GetInputPort("torque_commanded"))
-    connect(command.GetOutputPort("torque"), status.GetInputPort("torque_measured"))
-    connect(
-        plant.systems["tissue"].GetOutputPort("generalized_contact_force"),
-        status.GetInputPort("torque_external"),
-    )
-    connect(stamp.get_output_port(), status.GetInputPort("time_measured"))
+    external = plant.systems["tissue"].GetOutputPort("generalized_contact_force")
+    if driver.messages == "iiwa":
+        status = add("status_sender", IiwaStatusSender(n))
+        connect(command.GetOutputPort("position"), status.GetInputPort("position_commanded"))
+        connect(velocity, status.GetInputPort("velocity_estimated"))
+        connect(stamp.get_output_port(), status.GetInputPort("time_measured"))
+        status_message = lcmt_iiwa_status
+    else:
+        # Stamped with the Diagram's time: the robot process restamps it (wall clock).
+        status = add("status_sender", PandaStatusSender(n))
+        connect(position, status.GetInputPort("position_commanded"))
+        connect(velocity, status.GetInputPort("velocity_measured"))
+        status_message = lcmt_panda_status
+    connect(position, status.GetInputPort("position_measured"))
+    connect(torque, status.GetInputPort("torque_commanded"))
+    connect(torque, status.GetInputPort("torque_measured"))
+    connect(external, status.GetInputPort("torque_external"))
     lead = T - MESSAGE_LEAD
     status_publisher = add(
         "status_publisher",
         LcmPublisherSystem.Make(
             channels.status,
-            lcmt_iiwa_status,
+            status_message,
             publish_lcm,
             publish_period=T,
             publish_offset=lead,
@@ -293,6 +410,7 @@ def add_robot_side(
             "status_publisher": status_publisher,
             "force_publisher": force_publisher,
         },
+        command_time,
     )
 
 
@@ -357,7 +475,14 @@ def build_lockstep(
     robot = add_robot_side(builder, scenario, driver, bus, robot_bus, channels, clock="simulation")
     # As simulate starts: touching the unloaded tissue, the controller in charge.
     controller = add_controller_side(
-        builder, scenario, driver, bus, channels, stale_after=stale_after, approach=False
+        builder,
+        scenario,
+        driver,
+        bus,
+        channels,
+        stale_after=stale_after,
+        approach=False,
+        clock="simulation",
     )
     T = scenario.sample_period
     loggers = {

@@ -17,8 +17,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from drake import lcmt_iiwa_command, lcmt_iiwa_status
+from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_panda_command, lcmt_panda_status
 from pydrake.lcm import DrakeLcm
+from pydrake.manipulation import PandaControlMode
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem
@@ -28,6 +29,7 @@ from drake_aob.design.safety import FAULTS, MODES
 from drake_aob.errors import DrakeAobError
 from drake_aob.hardware.lcmlog import LcmLogWriter
 from drake_aob.hardware.link import FaultyLink, LinkFault
+from drake_aob.hardware.messages import restamped
 from drake_aob.hardware.processes import (
     Channels,
     ControllerSide,
@@ -146,6 +148,7 @@ class ControllerProcess:
     lcm: DrakeLcm
     channels: Channels
     scenario: Scenario
+    driver: RobotDriver
 
 
 def build_controller_process(
@@ -161,7 +164,7 @@ def build_controller_process(
     side = add_controller_side(builder, scenario, driver, lcm, channels, stale_after=stale_after)
     diagram = builder.Build()
     diagram.set_name(f"drake_aob_run_{scenario.name}")
-    return ControllerProcess(Simulator(diagram), side, lcm, channels, scenario)
+    return ControllerProcess(Simulator(diagram), side, lcm, channels, scenario, driver)
 
 
 def _wait_for(lcm: DrakeLcm, channel: str, kind: str, timeout: float, latest: dict) -> None:
@@ -175,14 +178,46 @@ def _wait_for(lcm: DrakeLcm, channel: str, kind: str, timeout: float, latest: di
         lcm.HandleSubscriptions(10)
 
 
-def _hold_command(status: lcmt_iiwa_status) -> bytes:
-    """Hold the measured pose: its positions and no torque beyond the driver's gravity."""
-    command = lcmt_iiwa_command()
-    command.utime = status.utime
-    command.num_joints = status.num_joints
-    command.joint_position = list(status.joint_position_measured)
-    command.num_torques = status.num_joints
-    command.joint_torque = [0.0] * status.num_joints
+@dataclass(frozen=True)
+class Status:
+    """What start-up reads of a driver's status message."""
+
+    utime: int
+    positions: list[float]
+    velocities: list[float]
+
+
+def decode_status(driver: RobotDriver, data: bytes) -> Status:
+    """The stamp and joints of an encoded ``lcmt_iiwa_status`` or ``lcmt_panda_status``."""
+    if driver.messages == "iiwa":
+        status = lcmt_iiwa_status.decode(data)
+        return Status(
+            status.utime,
+            list(status.joint_position_measured),
+            list(status.joint_velocity_estimated),
+        )
+    status = lcmt_panda_status.decode(data)
+    return Status(status.utime, list(status.joint_position), list(status.joint_velocity))
+
+
+def hold_command(driver: RobotDriver, status: Status) -> bytes:
+    """Hold the measured pose: no torque beyond the driver's gravity compensation (the iiwa's
+    command also carries the measured positions, its impedance holds them; the Panda in
+    torque mode floats in its gravity compensation, at rest while nothing pushes it)."""
+    n = len(status.positions)
+    if driver.messages == "iiwa":
+        command = lcmt_iiwa_command()
+        command.utime = status.utime  # echoes the status it answers
+        command.num_joints = n
+        command.joint_position = status.positions
+        command.num_torques = n
+        command.joint_torque = [0.0] * n
+        return command.encode()
+    command = lcmt_panda_command()
+    command.utime = round(time.time() * 1e6)  # drake-franka-driver checks its wall clock
+    command.control_mode_expected = PandaControlMode.kTorque
+    command.num_joint_torque = n
+    command.joint_torque = [0.0] * n
     return command.encode()
 
 
@@ -204,7 +239,7 @@ def run_controller(
     makes the supervisor hold and retract for ``retract_time`` s, and the pose is held.
     ``report.extra["interrupted"]`` says whether Ctrl-C ended it.
     """
-    lcm, channels, side = process.lcm, process.channels, process.side
+    lcm, channels, side, driver = process.lcm, process.channels, process.side, process.driver
     T = process.scenario.sample_period
     report = TimingReport()
     latest: dict[str, bytes] = {}
@@ -217,28 +252,35 @@ def run_controller(
 
     lcm.SubscribeAllChannels(keep)
     try:
-        _wait_for(lcm, channels.status, "lcmt_iiwa_status", status_timeout, latest)
+        kind = f"lcmt_{driver.messages}_status"
+        _wait_for(lcm, channels.status, kind, status_timeout, latest)
         _wait_for(lcm, channels.force, "lcmt_force_torque", status_timeout, latest)
         n = side.arm_model.num_positions()
-        status = lcmt_iiwa_status.decode(latest[channels.status])
-        if status.num_joints != n:
+        status = decode_status(driver, latest[channels.status])
+        if len(status.positions) != n:
             raise LinkTimeoutError(
-                f"the status on {channels.status} has {status.num_joints} joints, the arm {n}"
+                f"the status on {channels.status} has {len(status.positions)} joints, the arm {n}"
             )
         loop = PacedLoop(T, TimingReport())
         while loop.count * T < hold_time:
             loop.wait()
             lcm.HandleSubscriptions(0)
-            status = lcmt_iiwa_status.decode(latest[channels.status])
-            lcm.Publish(channels.command, _hold_command(status))
+            status = decode_status(driver, latest[channels.status])
+            lcm.Publish(channels.command, hold_command(driver, status))
         report.extra["interrupted"] = _control(process, duration, retract_time, report, status)
         lcm.Publish(
-            channels.command, _hold_command(lcmt_iiwa_status.decode(latest[channels.status]))
+            channels.command, hold_command(driver, decode_status(driver, latest[channels.status]))
         )
     finally:
         if writer is not None:
             writer.close()
     return report
+
+
+def _step(simulator: Simulator, side: ControllerSide, time: float) -> None:
+    """One cycle: poll, compute, publish (the Panda's commands restamped on their way)."""
+    simulator.AdvanceTo(time)
+    side.forward_commands()
 
 
 def _control(process, duration, retract_time, report, status) -> bool:
@@ -247,12 +289,9 @@ def _control(process, duration, retract_time, report, status) -> bool:
     simulator = process.simulator
     context = simulator.get_mutable_context()
     context.SetTime(0.0)
-    side.set_initial_conditions(
-        context,
-        np.concatenate([status.joint_position_measured, status.joint_velocity_estimated]),
-    )
+    side.set_initial_conditions(context, np.concatenate([status.positions, status.velocities]))
     simulator.Initialize()
-    receiver = side.systems["status_receiver"]
+    receiver = side.systems["status_time"]
     watchdog = side.systems["watchdog"]
     supervisor = side.controller.systems["supervisor"]
     force = side.systems["force_receiver"]
@@ -272,7 +311,7 @@ def _control(process, duration, retract_time, report, status) -> bool:
         try:
             loop.wait()
             k += 1
-            loop.timed(lambda k=k: simulator.AdvanceTo(k * T))
+            loop.timed(lambda k=k: _step(simulator, side, k * T))
         except KeyboardInterrupt:
             if interrupted:  # a second Ctrl-C: stop at once
                 break
@@ -353,7 +392,7 @@ def build_robot_process(
         for name, port in (
             ("contact_force", side.plant.systems["tissue"].GetOutputPort("contact_force")),
             ("measured_force", side.plant.outputs["measured_force"]),
-            ("command_time", side.systems["command_receiver"].GetOutputPort("time")),
+            ("command_time", side.command_time),
         )
     }
     diagram = builder.Build()
@@ -366,8 +405,17 @@ def build_robot_process(
     )
     simulator = Simulator(diagram)
     clock = [0.0]
+    # PandaStatusSender stamps the Diagram's time, a driver its wall clock: restamped before
+    # the link, so that a frozen stream keeps its old stamps.
+    restamp = {channels.status} if driver.messages == "panda" else set()
+
+    def forward(channel: str, data: bytes) -> None:
+        if channel in restamp:
+            data = restamped(data, round(time.time() * 1e6))
+        link.send(channel, data, clock[0])
+
     for channel in (channels.status, channels.force):
-        local.Subscribe(channel, lambda data, channel=channel: link.send(channel, data, clock[0]))
+        local.Subscribe(channel, lambda data, channel=channel: forward(channel, data))
     return RobotProcess(simulator, side, lcm, local, link, channels, scenario, loggers, clock)
 
 
@@ -381,9 +429,8 @@ def run_robot(
     context = simulator.get_mutable_context()
     side.set_initial_conditions(context)
     simulator.Initialize()
-    receiver = side.systems["command_receiver"]
-    command_time = receiver.GetOutputPort("time")
-    receiver_context = receiver.GetMyContextFromRoot(context)
+    command_time = side.command_time
+    receiver_context = command_time.get_system().GetMyContextFromRoot(context)
     report = TimingReport()
     loop = PacedLoop(T, report)
     last_stamp, last_new, first_command = 0.0, None, None

@@ -41,21 +41,6 @@ class RobotDriver:
     status_channel: str
     command_channel: str
 
-    def check_supported(self) -> None:
-        """Raise unless this version speaks the robot's driver messages."""
-        if self.messages not in SUPPORTED_MESSAGES:
-            supported = [name for name, robot in ROBOTS.items() if robot.messages == "iiwa"]
-            raise InvalidParameterError(
-                "--robot",
-                self.name,
-                f"one of {', '.join(supported)} (the {self.messages} driver's messages are not "
-                "in this version)",
-            )
-
-
-#: The driver messages this version speaks.
-SUPPORTED_MESSAGES = ("iiwa",)
-
 
 #: The robots, by name.
 ROBOTS = {
