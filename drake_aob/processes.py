@@ -77,3 +77,10 @@ def signals_deferred() -> Iterator[None]:
 def process_pool(workers: int) -> ProcessPoolExecutor:
     """A pool of ``workers`` processes from :func:`worker_context` (they ignore SIGINT)."""
     return ProcessPoolExecutor(workers, mp_context=worker_context())
+
+
+def signal_of(interrupt: KeyboardInterrupt) -> int:
+    """The signal behind an interrupt: the CLI's handler (:func:`drake_aob.cli.common.
+    run_interruptible`) raises one that carries its number, SIGTERM's too; a bare
+    KeyboardInterrupt is Ctrl-C's."""
+    return getattr(interrupt, "signal_number", signal.SIGINT)

@@ -12,6 +12,7 @@ import json
 import math
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -364,3 +365,37 @@ def test_two_processes_over_udp_multicast_in_a_private_namespace(tmp_path):
     assert robot["cycles"] > 0 and robot["latency_ms_median"] is not None
     # A run shorter than the metrics window has no compensation ratio, but its largest force.
     assert robot["compensation_ratio"] is None and robot["max_force_N"] >= 0.0
+
+
+def _catches(status: Path, number: int) -> bool:
+    for line in status.read_text().splitlines():
+        if line.startswith("SigCgt:"):
+            return bool(int(line.split()[1], 16) >> (number - 1) & 1)
+    return False
+
+
+def test_sim_robot_exits_143_on_sigterm():
+    command = [sys.executable, "-m", "drake_aob.cli.main", "sim-robot", "--robot", "probe_arm"]
+    robot = subprocess.Popen(
+        [*command, "--lcm", "memq://", "--duration", "600", "--json"],
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        # SIGTERM is the CLI's to handle once it has installed its handler (before, Python's
+        # default would end the process with -15, which is not what is tested): the kernel
+        # lists the signals a process catches in SigCgt.
+        status = Path(f"/proc/{robot.pid}/status")
+        deadline = time.monotonic() + 60.0
+        while not _catches(status, signal.SIGTERM):
+            assert time.monotonic() < deadline and robot.poll() is None
+            time.sleep(0.05)
+        time.sleep(1.0)
+        robot.terminate()
+        _, err = robot.communicate(timeout=60)
+    finally:
+        robot.kill()
+    assert robot.returncode == 143, err
+    assert err.count("\n") == 1 and "interrupted" in err

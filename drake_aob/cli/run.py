@@ -2,8 +2,9 @@
 driver and the force/torque sensor in, joint commands out every period, the safety supervisor
 always on. Start-up waits for the first status (exit 2 if none comes), holds the measured pose
 for 0.25 s, approaches the tissue slowly until contact, then controls the force; at
---duration or Ctrl-C it retracts and stops (exit 0; 130 after Ctrl-C). Prints the timing
-report: cycles, missed periods, compute time, status-to-command latency, max force.
+--duration, Ctrl-C or SIGTERM it retracts and stops (exit 0; 130 after Ctrl-C, 143 after
+SIGTERM). Prints the timing report: cycles, missed periods, compute time, status-to-command
+latency, max force.
 """
 
 from __future__ import annotations
@@ -120,12 +121,14 @@ def run(arguments: argparse.Namespace) -> int:
         )
         duration = arguments.duration if arguments.duration is not None else scenario.duration
         report = run_controller(process, duration, status_timeout=arguments.status_timeout, log=log)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as error:
+        from drake_aob.processes import signal_of
+
         print("drake-aob run: interrupted before force control", file=sys.stderr)
-        return 130
+        return 128 + signal_of(error)
     summary = report.summary()
     if arguments.json:
         print_json(summary)
     else:
         print(format_report(summary))
-    return 130 if summary.get("interrupted") else 0
+    return report.exit_status()

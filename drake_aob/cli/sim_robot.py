@@ -2,8 +2,9 @@
 time, publishing the driver's status and the sensor's lcmt_force_torque every period and
 applying the joint commands it receives as the driver does (gravity compensated). --fault
 injects link faults (drop-status, drop-force, freeze-status, freeze-force, delay,
-out-of-order). It stops at --duration, at Ctrl-C (exit 130), or once the controller has
-stopped sending; then it reports its timing and the compensation against the motion it knows.
+out-of-order). It stops at --duration, at Ctrl-C (exit 130) or SIGTERM (exit 143), or once
+the controller has stopped sending; then it reports its timing and the compensation against
+the motion it knows.
 """
 
 from __future__ import annotations
@@ -84,9 +85,11 @@ def run(arguments: argparse.Namespace) -> int:
 
         process = build_robot_process(scenario, driver, lcm, channels, faults)
         report = run_robot(process, arguments.duration, idle_exit=arguments.idle_exit)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as error:
+        from drake_aob.processes import signal_of
+
         print("drake-aob sim-robot: interrupted", file=sys.stderr)
-        return 130
+        return 128 + signal_of(error)
     summary = report.summary()
     summary.update(compensation(process, report))
     summary["link_faults"] = [fault.kind for fault in faults]
@@ -94,4 +97,4 @@ def run(arguments: argparse.Namespace) -> int:
         print_json(summary)
     else:
         print(format_report(summary))
-    return 130 if summary.get("interrupted") else 0
+    return report.exit_status()

@@ -38,6 +38,7 @@ from drake_aob.hardware.processes import (
     add_robot_side,
 )
 from drake_aob.hardware.robots import RobotDriver
+from drake_aob.processes import signal_of
 from drake_aob.scenarios.scenario import Scenario
 
 #: A gap between two cycles above this is a missed period, s.
@@ -64,6 +65,7 @@ class TimingReport:
         max_force: N, the largest force seen.
         events: link and supervisor events, ``{"time", "event", ...}``.
         extra: further figures by name (JSON-ready).
+        interrupted_by: the signal that ended the run (SIGINT: Ctrl-C; SIGTERM), or None.
     """
 
     cycles: int = 0
@@ -73,6 +75,12 @@ class TimingReport:
     max_force: float = math.nan
     events: list[dict[str, Any]] = field(default_factory=list)
     extra: dict[str, Any] = field(default_factory=dict)
+    interrupted_by: int | None = None
+
+    def exit_status(self) -> int:
+        """0, or 128 + the number of the signal that ended the run (130 for Ctrl-C, 143 for
+        SIGTERM), as a shell reports a process a signal stopped."""
+        return 0 if self.interrupted_by is None else 128 + self.interrupted_by
 
     def summary(self) -> dict[str, Any]:
         """The issue's JSON keys (null where nothing was measured), then :attr:`extra`."""
@@ -237,7 +245,8 @@ def run_controller(
     Diagram: the supervisor approaches the tissue at its approach speed until contact, then
     hands over to the force controller. At ``duration`` or Ctrl-C the watchdog's shutdown
     makes the supervisor hold and retract for ``retract_time`` s, and the pose is held.
-    ``report.extra["interrupted"]`` says whether Ctrl-C ended it.
+    ``report.extra["interrupted"]`` says whether Ctrl-C (or SIGTERM) ended it,
+    ``report.interrupted_by`` which.
     """
     lcm, channels, side, driver = process.lcm, process.channels, process.side, process.driver
     T = process.scenario.sample_period
@@ -312,10 +321,11 @@ def _control(process, duration, retract_time, report, status) -> bool:
             loop.wait()
             k += 1
             loop.timed(lambda k=k: _step(simulator, side, k * T))
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as error:
             if interrupted:  # a second Ctrl-C: stop at once
                 break
             interrupted = True
+            report.interrupted_by = signal_of(error)
         now = k * T
         stamp = ports["status_time"][0].Eval(contexts["status_time"])[0]
         if stamp not in answered:
@@ -455,8 +465,9 @@ def run_robot(
                 first_command = now if first_command is None else first_command
             if last_new is not None and now - last_new > idle_exit:
                 break
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as error:
         report.extra["interrupted"] = True
+        report.interrupted_by = signal_of(error)
     report.extra.setdefault("interrupted", False)
     report.extra["messages_dropped"] = process.link.dropped
     report.extra["first_command_s"] = first_command
