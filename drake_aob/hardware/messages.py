@@ -9,13 +9,15 @@ compensates itself, the tool tip that the controller computes from the joints, a
 
 from __future__ import annotations
 
+import struct
 import time
 
 import numpy as np
 from drake import lcmt_force_torque
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.lcm import SerializerInterface
 
 from drake_aob.errors import InvalidParameterError
 from drake_aob.systems.arm import ArmKinematics
@@ -44,16 +46,45 @@ class Clock(LeafSystem):
         output.SetAtIndex(0, time.time() if self.clock == "wall" else context.get_time())
 
 
-class ForceTorqueSender(LeafSystem):
-    """The force sensor's reading as an ``lcmt_force_torque`` message.
+#: The layout of a force/torque reading inside the Diagrams: [fz (N); timestamp (s)].
+READING_SIZE = 2
+
+
+class ForceTorqueSerializer(SerializerInterface):
+    """``lcmt_force_torque`` on the wire, a ``BasicVector`` [fz (N); timestamp (s)] in the
+    Diagram (for ``LcmSubscriberSystem`` / ``LcmPublisherSystem``).
 
     The message carries the force on the tool along the world z axis in ``fz`` (N, positive
     pressing into the tissue, the project's ``measured_force``); the other components are zero
     (a 6-axis sensor's bridge publishes them, the controller reads ``fz`` only). ``timestamp``
-    is in microseconds, like the drivers' ``utime``.
+    is in microseconds, like the drivers' ``utime``. Why not the message itself: a Python
+    message in a Diagram is deep-copied each time the subscriber's state or an input port is
+    read (about 60 us each on this machine, three times a cycle); a ``BasicVector`` is copied
+    in C++.
+    """
+
+    def __init__(self):
+        SerializerInterface.__init__(self)
+
+    def CreateDefaultValue(self) -> AbstractValue:
+        return AbstractValue.Make(BasicVector(READING_SIZE))
+
+    def Deserialize(self, buffer: bytes, abstract_value: AbstractValue) -> None:
+        message = lcmt_force_torque.decode(buffer)
+        abstract_value.get_mutable_value().SetFromVector([message.fz, message.timestamp * 1e-6])
+
+    def Serialize(self, abstract_value: AbstractValue) -> bytes:
+        force, stamp = abstract_value.get_value().get_value()
+        message = lcmt_force_torque()
+        message.timestamp, message.fz = round(stamp * 1e6), float(force)
+        return message.encode()
+
+
+class ForceTorqueSender(LeafSystem):
+    """The force sensor's reading, for a publisher with a :class:`ForceTorqueSerializer`.
 
     Input ports:   measured_force (N), time (s)
-    Output ports:  lcmt_force_torque (abstract)
+    Output ports:  force_torque_reading (abstract: BasicVector [fz; timestamp])
     """
 
     def __init__(self):
@@ -61,45 +92,95 @@ class ForceTorqueSender(LeafSystem):
         self._force = self.DeclareVectorInputPort("measured_force", 1)
         self._time = self.DeclareVectorInputPort("time", 1)
         self.DeclareAbstractOutputPort(
-            "lcmt_force_torque",
-            lambda: AbstractValue.Make(lcmt_force_torque()),
-            self._calc_message,
+            "force_torque_reading",
+            lambda: AbstractValue.Make(BasicVector(READING_SIZE)),
+            self._calc_reading,
         )
 
-    def _calc_message(self, context, output):
-        message = lcmt_force_torque()
-        message.timestamp = round(self._time.Eval(context)[0] * 1e6)
-        message.fz = float(self._force.Eval(context)[0])
-        output.set_value(message)
+    def _calc_reading(self, context, output):
+        output.get_mutable_value().SetFromVector(
+            [self._force.Eval(context)[0], self._time.Eval(context)[0]]
+        )
 
 
-class ForceTorqueReceiver(LeafSystem):
-    """An ``lcmt_force_torque`` message (see :class:`ForceTorqueSender`) as the reading.
+class ReadingReceiver(LeafSystem):
+    """A subscriber's ``BasicVector`` reading (:class:`ForceTorqueSerializer`,
+    :class:`UtimeSerializer`) as vector ports of one entry each.
 
-    Before the first message the stamp is zero (the watchdog counts no sample).
+    Before the first message every entry is zero (the watchdog counts no sample).
 
-    Input ports:   lcmt_force_torque (abstract)
-    Output ports:  measured_force (N), time_measured (s: the message's ``timestamp``)
+    Input ports:   ``input_name`` (abstract: BasicVector, one entry per output)
+    Output ports:  ``output_names``, in the reading's order
+
+    Args:
+        input_name: the input port's name.
+        output_names: one output port per entry of the reading.
     """
 
-    def __init__(self):
+    def __init__(self, input_name: str, output_names: tuple[str, ...]):
         super().__init__()
-        self._message = self.DeclareAbstractInputPort(
-            "lcmt_force_torque", AbstractValue.Make(lcmt_force_torque())
+        self._reading = self.DeclareAbstractInputPort(
+            input_name, AbstractValue.Make(BasicVector(len(output_names)))
         )
-        depends = {self._message.ticket()}
-        self.DeclareVectorOutputPort(
-            "measured_force", 1, self._calc_force, prerequisites_of_calc=depends
-        )
-        self.DeclareVectorOutputPort(
-            "time_measured", 1, self._calc_time, prerequisites_of_calc=depends
-        )
+        depends = {self._reading.ticket()}
+        for index, name in enumerate(output_names):
+            self.DeclareVectorOutputPort(
+                name,
+                1,
+                lambda context, output, index=index: output.SetAtIndex(
+                    0, self._reading.Eval(context).GetAtIndex(index)
+                ),
+                prerequisites_of_calc=depends,
+            )
 
-    def _calc_force(self, context, output):
-        output.SetAtIndex(0, self._message.Eval(context).fz)
 
-    def _calc_time(self, context, output):
-        output.SetAtIndex(0, self._message.Eval(context).timestamp * 1e-6)
+def ForceTorqueReceiver() -> ReadingReceiver:
+    """The reading of a subscriber with a :class:`ForceTorqueSerializer`.
+
+    Input ports:   force_torque_reading (abstract: BasicVector [fz; timestamp])
+    Output ports:  measured_force (N), time_measured (s: the message's ``timestamp``)
+    """
+    return ReadingReceiver("force_torque_reading", ("measured_force", "time_measured"))
+
+
+#: An encoded message of the drivers' types (lcmt_iiwa_*, lcmt_panda_*) starts with its 8-byte
+#: fingerprint, then its first field, ``utime`` (big-endian int64, us).
+_UTIME = struct.Struct(">q")
+_UTIME_OFFSET = 8
+
+
+def message_utime(data: bytes) -> int:
+    """The ``utime`` (us) of an encoded driver message, without decoding the rest."""
+    return _UTIME.unpack_from(data, _UTIME_OFFSET)[0]
+
+
+def restamped(data: bytes, utime: int) -> bytes:
+    """The encoded driver message with its ``utime`` replaced (us).
+
+    Drake's Panda converters stamp their messages with the Diagram's time; drake-franka-driver
+    refuses commands whose ``utime`` is off its wall clock (``--expire_sec``), so the
+    processes restamp on the way to the wire.
+    """
+    stamped = bytearray(data)
+    _UTIME.pack_into(stamped, _UTIME_OFFSET, utime)
+    return bytes(stamped)
+
+
+class UtimeSerializer(SerializerInterface):
+    """Subscribes to the ``utime`` of a driver's messages only: a ``BasicVector`` [utime (s)]
+    (the Panda's status receiver has no time port; the iiwa's has)."""
+
+    def __init__(self):
+        SerializerInterface.__init__(self)
+
+    def CreateDefaultValue(self) -> AbstractValue:
+        return AbstractValue.Make(BasicVector(1))
+
+    def Deserialize(self, buffer: bytes, abstract_value: AbstractValue) -> None:
+        abstract_value.get_mutable_value().SetAtIndex(0, message_utime(buffer) * 1e-6)
+
+    def Serialize(self, abstract_value: AbstractValue) -> bytes:
+        raise TypeError("UtimeSerializer only subscribes (a stamp alone is no message)")
 
 
 class DriverGravity(LeafSystem):

@@ -17,8 +17,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from drake import lcmt_iiwa_command, lcmt_iiwa_status
+from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_panda_command, lcmt_panda_status
 from pydrake.lcm import DrakeLcm
+from pydrake.manipulation import PandaControlMode
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem
@@ -28,8 +29,8 @@ from drake_aob.design.safety import FAULTS, MODES
 from drake_aob.errors import DrakeAobError
 from drake_aob.hardware.lcmlog import LcmLogWriter
 from drake_aob.hardware.link import FaultyLink, LinkFault
+from drake_aob.hardware.messages import restamped
 from drake_aob.hardware.processes import (
-    MESSAGE_LEAD,
     Channels,
     ControllerSide,
     RobotSide,
@@ -37,6 +38,7 @@ from drake_aob.hardware.processes import (
     add_robot_side,
 )
 from drake_aob.hardware.robots import RobotDriver
+from drake_aob.processes import signal_of
 from drake_aob.scenarios.scenario import Scenario
 
 #: A gap between two cycles above this is a missed period, s.
@@ -63,6 +65,7 @@ class TimingReport:
         max_force: N, the largest force seen.
         events: link and supervisor events, ``{"time", "event", ...}``.
         extra: further figures by name (JSON-ready).
+        interrupted_by: the signal that ended the run (SIGINT: Ctrl-C; SIGTERM), or None.
     """
 
     cycles: int = 0
@@ -72,6 +75,12 @@ class TimingReport:
     max_force: float = math.nan
     events: list[dict[str, Any]] = field(default_factory=list)
     extra: dict[str, Any] = field(default_factory=dict)
+    interrupted_by: int | None = None
+
+    def exit_status(self) -> int:
+        """0, or 128 + the number of the signal that ended the run (130 for Ctrl-C, 143 for
+        SIGTERM), as a shell reports a process a signal stopped."""
+        return 0 if self.interrupted_by is None else 128 + self.interrupted_by
 
     def summary(self) -> dict[str, Any]:
         """The issue's JSON keys (null where nothing was measured), then :attr:`extra`."""
@@ -147,6 +156,7 @@ class ControllerProcess:
     lcm: DrakeLcm
     channels: Channels
     scenario: Scenario
+    driver: RobotDriver
 
 
 def build_controller_process(
@@ -162,7 +172,7 @@ def build_controller_process(
     side = add_controller_side(builder, scenario, driver, lcm, channels, stale_after=stale_after)
     diagram = builder.Build()
     diagram.set_name(f"drake_aob_run_{scenario.name}")
-    return ControllerProcess(Simulator(diagram), side, lcm, channels, scenario)
+    return ControllerProcess(Simulator(diagram), side, lcm, channels, scenario, driver)
 
 
 def _wait_for(lcm: DrakeLcm, channel: str, kind: str, timeout: float, latest: dict) -> None:
@@ -176,14 +186,46 @@ def _wait_for(lcm: DrakeLcm, channel: str, kind: str, timeout: float, latest: di
         lcm.HandleSubscriptions(10)
 
 
-def _hold_command(status: lcmt_iiwa_status) -> bytes:
-    """Hold the measured pose: its positions and no torque beyond the driver's gravity."""
-    command = lcmt_iiwa_command()
-    command.utime = status.utime
-    command.num_joints = status.num_joints
-    command.joint_position = list(status.joint_position_measured)
-    command.num_torques = status.num_joints
-    command.joint_torque = [0.0] * status.num_joints
+@dataclass(frozen=True)
+class Status:
+    """What start-up reads of a driver's status message."""
+
+    utime: int
+    positions: list[float]
+    velocities: list[float]
+
+
+def decode_status(driver: RobotDriver, data: bytes) -> Status:
+    """The stamp and joints of an encoded ``lcmt_iiwa_status`` or ``lcmt_panda_status``."""
+    if driver.messages == "iiwa":
+        status = lcmt_iiwa_status.decode(data)
+        return Status(
+            status.utime,
+            list(status.joint_position_measured),
+            list(status.joint_velocity_estimated),
+        )
+    status = lcmt_panda_status.decode(data)
+    return Status(status.utime, list(status.joint_position), list(status.joint_velocity))
+
+
+def hold_command(driver: RobotDriver, status: Status) -> bytes:
+    """Hold the measured pose: no torque beyond the driver's gravity compensation (the iiwa's
+    command also carries the measured positions, its impedance holds them; the Panda in
+    torque mode floats in its gravity compensation, at rest while nothing pushes it)."""
+    n = len(status.positions)
+    if driver.messages == "iiwa":
+        command = lcmt_iiwa_command()
+        command.utime = status.utime  # echoes the status it answers
+        command.num_joints = n
+        command.joint_position = status.positions
+        command.num_torques = n
+        command.joint_torque = [0.0] * n
+        return command.encode()
+    command = lcmt_panda_command()
+    command.utime = round(time.time() * 1e6)  # drake-franka-driver checks its wall clock
+    command.control_mode_expected = PandaControlMode.kTorque
+    command.num_joint_torque = n
+    command.joint_torque = [0.0] * n
     return command.encode()
 
 
@@ -203,9 +245,10 @@ def run_controller(
     Diagram: the supervisor approaches the tissue at its approach speed until contact, then
     hands over to the force controller. At ``duration`` or Ctrl-C the watchdog's shutdown
     makes the supervisor hold and retract for ``retract_time`` s, and the pose is held.
-    ``report.extra["interrupted"]`` says whether Ctrl-C ended it.
+    ``report.extra["interrupted"]`` says whether Ctrl-C (or SIGTERM) ended it,
+    ``report.interrupted_by`` which.
     """
-    lcm, channels, side = process.lcm, process.channels, process.side
+    lcm, channels, side, driver = process.lcm, process.channels, process.side, process.driver
     T = process.scenario.sample_period
     report = TimingReport()
     latest: dict[str, bytes] = {}
@@ -218,28 +261,35 @@ def run_controller(
 
     lcm.SubscribeAllChannels(keep)
     try:
-        _wait_for(lcm, channels.status, "lcmt_iiwa_status", status_timeout, latest)
+        kind = f"lcmt_{driver.messages}_status"
+        _wait_for(lcm, channels.status, kind, status_timeout, latest)
         _wait_for(lcm, channels.force, "lcmt_force_torque", status_timeout, latest)
         n = side.arm_model.num_positions()
-        status = lcmt_iiwa_status.decode(latest[channels.status])
-        if status.num_joints != n:
+        status = decode_status(driver, latest[channels.status])
+        if len(status.positions) != n:
             raise LinkTimeoutError(
-                f"the status on {channels.status} has {status.num_joints} joints, the arm {n}"
+                f"the status on {channels.status} has {len(status.positions)} joints, the arm {n}"
             )
         loop = PacedLoop(T, TimingReport())
         while loop.count * T < hold_time:
             loop.wait()
             lcm.HandleSubscriptions(0)
-            status = lcmt_iiwa_status.decode(latest[channels.status])
-            lcm.Publish(channels.command, _hold_command(status))
+            status = decode_status(driver, latest[channels.status])
+            lcm.Publish(channels.command, hold_command(driver, status))
         report.extra["interrupted"] = _control(process, duration, retract_time, report, status)
         lcm.Publish(
-            channels.command, _hold_command(lcmt_iiwa_status.decode(latest[channels.status]))
+            channels.command, hold_command(driver, decode_status(driver, latest[channels.status]))
         )
     finally:
         if writer is not None:
             writer.close()
     return report
+
+
+def _step(simulator: Simulator, side: ControllerSide, time: float) -> None:
+    """One cycle: poll, compute, publish (the Panda's commands restamped on their way)."""
+    simulator.AdvanceTo(time)
+    side.forward_commands()
 
 
 def _control(process, duration, retract_time, report, status) -> bool:
@@ -248,12 +298,9 @@ def _control(process, duration, retract_time, report, status) -> bool:
     simulator = process.simulator
     context = simulator.get_mutable_context()
     context.SetTime(0.0)
-    side.set_initial_conditions(
-        context,
-        np.concatenate([status.joint_position_measured, status.joint_velocity_estimated]),
-    )
+    side.set_initial_conditions(context, np.concatenate([status.positions, status.velocities]))
     simulator.Initialize()
-    receiver = side.systems["status_receiver"]
+    receiver = side.systems["status_time"]
     watchdog = side.systems["watchdog"]
     supervisor = side.controller.systems["supervisor"]
     force = side.systems["force_receiver"]
@@ -273,11 +320,12 @@ def _control(process, duration, retract_time, report, status) -> bool:
         try:
             loop.wait()
             k += 1
-            loop.timed(lambda k=k: simulator.AdvanceTo(k * T + MESSAGE_LEAD))
-        except KeyboardInterrupt:
+            loop.timed(lambda k=k: _step(simulator, side, k * T))
+        except KeyboardInterrupt as error:
             if interrupted:  # a second Ctrl-C: stop at once
                 break
             interrupted = True
+            report.interrupted_by = signal_of(error)
         now = k * T
         stamp = ports["status_time"][0].Eval(contexts["status_time"])[0]
         if stamp not in answered:
@@ -354,7 +402,7 @@ def build_robot_process(
         for name, port in (
             ("contact_force", side.plant.systems["tissue"].GetOutputPort("contact_force")),
             ("measured_force", side.plant.outputs["measured_force"]),
-            ("command_time", side.systems["command_receiver"].GetOutputPort("time")),
+            ("command_time", side.command_time),
         )
     }
     diagram = builder.Build()
@@ -367,8 +415,17 @@ def build_robot_process(
     )
     simulator = Simulator(diagram)
     clock = [0.0]
+    # PandaStatusSender stamps the Diagram's time, a driver its wall clock: restamped before
+    # the link, so that a frozen stream keeps its old stamps.
+    restamp = {channels.status} if driver.messages == "panda" else set()
+
+    def forward(channel: str, data: bytes) -> None:
+        if channel in restamp:
+            data = restamped(data, round(time.time() * 1e6))
+        link.send(channel, data, clock[0])
+
     for channel in (channels.status, channels.force):
-        local.Subscribe(channel, lambda data, channel=channel: link.send(channel, data, clock[0]))
+        local.Subscribe(channel, lambda data, channel=channel: forward(channel, data))
     return RobotProcess(simulator, side, lcm, local, link, channels, scenario, loggers, clock)
 
 
@@ -382,9 +439,8 @@ def run_robot(
     context = simulator.get_mutable_context()
     side.set_initial_conditions(context)
     simulator.Initialize()
-    receiver = side.systems["command_receiver"]
-    command_time = receiver.GetOutputPort("time")
-    receiver_context = receiver.GetMyContextFromRoot(context)
+    command_time = side.command_time
+    receiver_context = command_time.get_system().GetMyContextFromRoot(context)
     report = TimingReport()
     loop = PacedLoop(T, report)
     last_stamp, last_new, first_command = 0.0, None, None
@@ -409,8 +465,9 @@ def run_robot(
                 first_command = now if first_command is None else first_command
             if last_new is not None and now - last_new > idle_exit:
                 break
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as error:
         report.extra["interrupted"] = True
+        report.interrupted_by = signal_of(error)
     report.extra.setdefault("interrupted", False)
     report.extra["messages_dropped"] = process.link.dropped
     report.extra["first_command_s"] = first_command
