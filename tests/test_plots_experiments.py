@@ -97,3 +97,24 @@ def test_the_moving_experiment_shows_the_residual_the_window_and_a_readable_comm
     legend = [text.get_text() for text in twin.get_legend().get_texts()]
     assert "surface (right)" in legend
     plt.close(figures[0])
+
+
+def test_a_long_motion_label_keeps_the_title_within_the_figure(tmp_path, monkeypatch):
+    import matplotlib.pyplot as plt
+
+    from drake_aob.plots import experiments
+
+    figures = []
+    monkeypatch.setattr(experiments, "save_figure", lambda figure, path: figures.append(figure))
+    for file in ("b.csv", "heart_motion_synthetic.csv"):
+        result = breathing_result()
+        result.run.scenario.motion.kind, result.run.scenario.motion.file = "recorded", file
+        experiments.plot_experiment(result, tmp_path / "recording.png")
+    for figure, lines in zip(figures, (1, 2), strict=True):
+        figure.tight_layout()  # as saved
+        title = figure.axes[0].title
+        extent = title.get_window_extent(figure.canvas.get_renderer())
+        assert extent.x0 >= 0.0 and extent.x1 <= figure.bbox.width
+        assert title.get_text().count("\n") + 1 == lines
+        assert "compensation ratio 98.6 %" in title.get_text()
+        plt.close(figure)

@@ -118,6 +118,10 @@ def _plot_moving(result: ExperimentResult, path: Path) -> Path:
     if ratio is not None:
         title += f", compensation ratio {100 * ratio:.1f} % (Fig. 13/15)"
     axis.set(ylabel="force (N)", title=title)
+    title_extent = axis.title.get_window_extent(figure.canvas.get_renderer())
+    if title_extent.x0 < 0.0 or title_extent.x1 > figure.bbox.width:
+        # A long motion label (a recording's file name) ran off the figure: the ratio below it.
+        axis.set_title(title.replace(", compensation", "\ncompensation"))
 
     # The residual, on its own scale: from the metrics' start, where it is measured.
     axis = column[1]
