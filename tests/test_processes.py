@@ -91,7 +91,9 @@ def test_an_interrupt_is_one_line_and_ends_every_worker(send, status):
 def test_a_signal_in_a_deferred_section_is_raised_on_leaving_it():
     reached_the_end = False
     with pytest.raises(KeyboardInterrupt), signals_deferred():
-        os.kill(os.getpid(), signal.SIGINT)
+        # To this thread: a signal sent to the process may go to any thread of it that does
+        # not block it (in the full suite, one of another test's libraries).
+        signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
         time.sleep(0.05)  # the signal has arrived, and waits
         reached_the_end = True
     assert reached_the_end
