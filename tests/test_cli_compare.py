@@ -129,11 +129,11 @@ def test_a_recorded_breath_keeps_the_breathing_tuning():
 
 
 def test_worst_case_margins_are_the_mismatch_sweeps_minimum():
-    from drake_aob.design.robustness import MISMATCH_CASES, mismatch_sweep
+    from drake_aob.design.robustness import MISMATCH_CASES, WORST_CASE_FACTORS, mismatch_sweep
     from drake_aob.scenarios.builder import controller_design
     from drake_aob.scenarios.controllers import apply_controller
     from drake_aob.scenarios.scenario import preset
-    from drake_aob.studies.comparison import WORST_CASE_FACTORS, controller_margins
+    from drake_aob.studies.comparison import controller_margins
 
     scenario = apply_controller(preset("heart"), "aob")
     margins = controller_margins(scenario)

@@ -125,6 +125,11 @@ def test_margins_text_reports_the_instability_onset(run_cli, tmp_path):
         ([*STATIC], "one of --rise-time, --pole-s, --pole-z"),
         ([*STATIC, "--pole-s", "10", "--heart-rate", "1.2"], "--controller aob_periodic"),
         ([*STATIC, "--pole-s", "10", "--jerk-psd", "1e5"], "--feedforward"),
+        ([*STATIC, "--pole-s", "10", "--feedforward-beta-factor", "0.6"], "--feedforward"),
+        (
+            [*STATIC, "--pole-s", "10", "--feedforward", "--feedforward-alpha-factor", "0"],
+            "--feedforward-alpha-factor",
+        ),
         (["--controller", "aob_periodic", *STATIC, "--heart-rate", "0"], "--heart-rate"),
     ],
 )

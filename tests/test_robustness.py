@@ -8,13 +8,19 @@ import numpy as np
 import pytest
 
 from drake_aob.design.active_observer import Covariances, design_active_observer
-from drake_aob.design.loop_transfer import design_margins, loop_transfer_function
+from drake_aob.design.loop_transfer import (
+    MIN_GAIN_MARGIN,
+    MIN_PHASE_MARGIN,
+    design_margins,
+    loop_transfer_function,
+)
 from drake_aob.design.plant import ContactPlant
 from drake_aob.design.robustness import (
     MISMATCH_CASES,
     instability_onset,
     mismatch_sweep,
     mismatched_tissue,
+    worst_case_margins,
 )
 from drake_aob.errors import InvalidParameterError
 from drake_aob.tissue.models import KelvinBoltzmann
@@ -56,3 +62,48 @@ def test_instability_onset_is_where_the_spectral_radius_crosses_one(case):
 
     assert radius(upper * 0.999) < 1.0 < radius(upper * 1.001)
     assert lower == 0.0 or radius(lower * 1.001) < 1.0
+
+
+def _shipped(name: str, **feedforward_fields: float):
+    """The named controller's design and feed-forward on the heart preset (what ships)."""
+    from drake_aob.scenarios.builder import controller_design, feedforward_design
+    from drake_aob.scenarios.controllers import apply_controller
+    from drake_aob.scenarios.scenario import preset
+
+    scenario = apply_controller(preset("heart"), name)
+    for field, value in feedforward_fields.items():
+        setattr(scenario.controller.feedforward, field, value)
+    return controller_design(scenario), feedforward_design(scenario)
+
+
+def test_worst_case_margins_are_the_sweeps_minimum_with_a_feedforward():
+    design, feedforward = _shipped("aob_feedforward")
+    factors = (0.5, 2.0)
+    worst = worst_case_margins(design, feedforward, factors=factors)
+    points = {
+        (case, point.delta): point.margins
+        for case in MISMATCH_CASES
+        for point in mismatch_sweep(design, case, factors, feedforward)
+    }
+    phase_at = min(points, key=lambda key: points[key].phase_margin_deg)
+    gain_at = min(points, key=lambda key: points[key].gain_margin)
+    assert worst.phase_margin_at == phase_at and worst.gain_margin_at == gain_at
+    assert worst.phase_margin_deg == points[phase_at].phase_margin_deg
+    assert worst.gain_margin == points[gain_at].gain_margin
+    assert worst.nominal == design_margins(design, None, feedforward)
+
+
+def test_recommended_design_keeps_the_margins_over_the_tissue_range():
+    # aob_feedforward must keep PM >= 30 deg and GM >= 2 for each of alpha, beta, gamma and all
+    # three from x0.5 to x2 (the paper's worst-case criterion), feed-forward path included.
+    design, feedforward = _shipped("aob_feedforward")
+    worst = worst_case_margins(design, feedforward)
+    assert worst.phase_margin_deg >= MIN_PHASE_MARGIN, worst.phase_margin_at
+    assert worst.gain_margin >= MIN_GAIN_MARGIN, worst.gain_margin_at
+    # The same loop with the feed-forward's model on the design tissue misses the gain margin
+    # on tissue softer than the model: the model factors are what buys the margin.
+    design, nominal_model = _shipped(
+        "aob_feedforward", model_beta_factor=1.0, model_alpha_factor=1.0
+    )
+    worst = worst_case_margins(design, nominal_model, factors=(0.5, 2.0))
+    assert worst.gain_margin < MIN_GAIN_MARGIN

@@ -178,13 +178,9 @@ def format_table(rows: list[dict[str, Any]]) -> str:
 
 def run(arguments: argparse.Namespace) -> int:
     from drake_aob.cli.common import print_json
+    from drake_aob.design.robustness import WORST_CASE_RANGE
     from drake_aob.scenarios.controllers import TUNED_CONTROLLERS, tuning_of
-    from drake_aob.studies.comparison import (
-        PERIODIC_CONTROLLERS,
-        ROW_KEYS,
-        WORST_CASE_RANGE,
-        compare,
-    )
+    from drake_aob.studies.comparison import PERIODIC_CONTROLLERS, ROW_KEYS, compare
 
     plot_path = figure_path(arguments.plot, arguments.overwrite) if arguments.plot else None
     scenario = scenario_from_arguments(arguments)

@@ -34,6 +34,8 @@ FLAGS = {
     "oscillator_covariance_per_hz": "--oscillator-covariance",
     "jerk_psd": "--jerk-psd",
     "force_noise_std": "--force-noise-std",
+    "model_beta_factor": "--feedforward-beta-factor",
+    "model_alpha_factor": "--feedforward-alpha-factor",
 }
 
 #: Defaults of the covariance flags: Table 3's for the paper's AOB; for the periodic AOB the
@@ -137,6 +139,16 @@ def add_design_arguments(parser: argparse.ArgumentParser, *, tissue_required: bo
         type=finite_float,
         help="force noise the tracker assumes, N (default 0.02)",
     )
+    for name, parameter in (("beta", "static stiffness"), ("alpha", "viscosity")):
+        feedforward.add_argument(
+            f"--feedforward-{name}-factor",
+            dest=f"model_{name}_factor",
+            type=finite_float,
+            metavar="FACTOR",
+            help=f"the feed-forward's inverse model has the design tissue's {name} "
+            f"({parameter}) times this (> 0, <= 10; default 1; below 1 designs it on the soft "
+            "side of the tissue range, see the guide's section 6)",
+        )
 
 
 def design_from_arguments(arguments: argparse.Namespace) -> ActiveObserverDesign:
@@ -224,10 +236,10 @@ def feedforward_from_arguments(
     )
 
     if not arguments.feedforward:
-        for flag in ("jerk_psd", "force_noise_std"):
+        for flag in ("jerk_psd", "force_noise_std", "model_beta_factor", "model_alpha_factor"):
             if getattr(arguments, flag) is not None:
                 raise InvalidParameterError(
-                    f"--{flag.replace('_', '-')}",
+                    FLAGS[flag],
                     getattr(arguments, flag),
                     "used with --feedforward",
                 )
@@ -239,11 +251,17 @@ def feedforward_from_arguments(
             defaults.force_noise_std
             if arguments.force_noise_std is None
             else arguments.force_noise_std,
+            model_beta_factor=_given(arguments.model_beta_factor, defaults.model_beta_factor),
+            model_alpha_factor=_given(arguments.model_alpha_factor, defaults.model_alpha_factor),
         )
         plant = design.plant
         return design_motion_feedforward(
             plant.tissue, plant.velocity_gain, plant.sample_period, tuning
         )
+
+
+def _given(value: float | None, default: float) -> float:
+    return default if value is None else value
 
 
 @contextmanager

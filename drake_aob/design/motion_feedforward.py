@@ -46,7 +46,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from drake_aob.design.active_observer import steady_state_kalman_gain
-from drake_aob.errors import DesignError, require_positive
+from drake_aob.errors import DesignError, InvalidParameterError, require_positive
 from drake_aob.tissue.models import KelvinBoltzmann
 
 FloatArray = NDArray[np.float64]
@@ -74,16 +74,36 @@ class FeedforwardTuning:
     contact_force : float
         Measured force above which the tool is in contact and the feed-forward runs, N; it
         stops below half of it (hysteresis against noise).
+    model_beta_factor, model_alpha_factor : float
+        The inverse model is the design tissue with its beta (static stiffness) and alpha
+        (viscosity, hence the instantaneous stiffness ``alpha / gamma``) times these (> 0, at
+        most 10). Below 1 the feed-forward is designed on the soft side of the tissue range:
+        a real tissue stiffer than the feed-forward's model costs little margin, a softer one
+        much (module docstring), and within the tracker's bandwidth the surface is cancelled
+        whatever the model.
     """
 
     jerk_psd: float = 1e5
     force_noise_std: float = 0.02
     contact_force: float = 0.2
+    model_beta_factor: float = 1.0
+    model_alpha_factor: float = 1.0
 
     def __post_init__(self) -> None:
         require_positive("jerk_psd", self.jerk_psd, "m^2/s^5")
         require_positive("force_noise_std", self.force_noise_std, "N")
         require_positive("contact_force", self.contact_force, "N")
+        for name in ("model_beta_factor", "model_alpha_factor"):
+            value = getattr(self, name)
+            if not 0.0 < value <= 10.0:
+                raise InvalidParameterError(name, value, "> 0 and <= 10")
+
+
+#: The feed-forward of the recommended design, ``--controller aob_feedforward`` (with the
+#: periodic AOB's default tuning): the tracker at jerk PSD 3e4 on a model with 0.6 times the
+#: design tissue's beta and 0.85 times its alpha, which keeps PM >= 30 deg and GM >= 2 for
+#: each of alpha, beta and gamma, and all three, from x0.5 to x2 (the guide's section 6).
+ROBUST_TUNING = FeedforwardTuning(jerk_psd=3e4, model_beta_factor=0.6, model_alpha_factor=0.85)
 
 
 @dataclass(frozen=True)
@@ -95,7 +115,8 @@ class MotionFeedforward:
     Attributes
     ----------
     tissue : KelvinBoltzmann
-        The design model whose inverse gives the penetration.
+        The model whose inverse gives the penetration: the design tissue with the tuning's
+        model factors.
     velocity_gain : float
         kv of the inner velocity loop, 1/s.
     sample_period : float
@@ -165,6 +186,9 @@ def design_motion_feedforward(
 ) -> MotionFeedforward:
     """The feed-forward for a design tissue, inner-loop gain and period.
 
+    The inverse model is ``tissue`` with the tuning's ``model_beta_factor`` and
+    ``model_alpha_factor``.
+
     Raises
     ------
     DesignError
@@ -172,6 +196,11 @@ def design_motion_feedforward(
         circle: no viscous term to invert).
     """
     require_positive("sample_period", sample_period, "s")
+    tissue = KelvinBoltzmann(
+        tuning.model_alpha_factor * tissue.alpha,
+        tuning.model_beta_factor * tissue.beta,
+        tissue.gamma,
+    )
     coefficients = tissue.discrete_coefficients(sample_period)
     a, b0, b1 = coefficients
     zero = -b1 / b0

@@ -21,8 +21,14 @@ import numpy as np
 from scipy.optimize import brentq
 
 from drake_aob.design.active_observer import ActiveObserverDesign
-from drake_aob.design.loop_transfer import Margins, loop_transfer_function, stability_margins
+from drake_aob.design.loop_transfer import (
+    ForceController,
+    Margins,
+    loop_transfer_function,
+    stability_margins,
+)
 from drake_aob.design.motion_feedforward import MotionFeedforward
+from drake_aob.design.plant import ContactPlant
 from drake_aob.errors import InvalidParameterError, require_positive
 from drake_aob.numerics import single_threaded_blas
 from drake_aob.tissue.models import KelvinBoltzmann
@@ -62,6 +68,63 @@ def mismatch_sweep(
             margins = stability_margins(loop_transfer_function(design, real, feedforward))
             points.append(SweepPoint(float(delta), margins))
     return points
+
+
+#: The tissue range the recommended design is held to: each parameter, and all three, from
+#: x0.5 to x2 of the design tissue.
+WORST_CASE_RANGE = (0.5, 2.0)
+#: Mismatch factors evaluated in that range (log-spaced, 1 among them).
+WORST_CASE_FACTORS = tuple(float(f) for f in np.geomspace(*WORST_CASE_RANGE, 9))
+
+
+@dataclass(frozen=True)
+class WorstCase:
+    """The nominal margins and the worst over a tissue range (:func:`worst_case_margins`).
+
+    Attributes:
+        nominal: margins on the design tissue.
+        phase_margin_deg, gain_margin: the smallest over every case and factor (a loop unstable
+            somewhere has a negative phase margin there).
+        phase_margin_at, gain_margin_at: ``(case, factor)`` where each is read.
+    """
+
+    nominal: Margins
+    phase_margin_deg: float
+    gain_margin: float
+    phase_margin_at: tuple[str, float]
+    gain_margin_at: tuple[str, float]
+
+
+def worst_case_margins(
+    design: ForceController,
+    feedforward: MotionFeedforward | None = None,
+    *,
+    plant: ContactPlant | None = None,
+    factors: Sequence[float] = WORST_CASE_FACTORS,
+    cases: Sequence[str] = MISMATCH_CASES,
+) -> WorstCase:
+    """The margins of ``design`` (with its ``feedforward``) on the nominal ``plant`` (default:
+    the design's own; a KB plant) and the worst of each over that plant's tissue mismatched by
+    every factor in ``factors`` in every case (an unstable loop counts with its negative phase
+    margin and a gain margin of 0)."""
+    nominal_plant = design.plant if plant is None else plant
+    with single_threaded_blas():
+        nominal = stability_margins(loop_transfer_function(design, nominal_plant, feedforward))
+        at_nominal = ("nominal", 1.0)
+        worst = [(nominal.phase_margin_deg, at_nominal), (nominal.gain_margin, at_nominal)]
+        for case in cases:
+            for factor in factors:
+                if factor == 1.0:
+                    continue
+                tissue = mismatched_tissue(nominal_plant.tissue, case, factor)
+                margins = stability_margins(
+                    loop_transfer_function(design, nominal_plant.with_tissue(tissue), feedforward)
+                )
+                phase = margins.phase_margin_deg
+                gain = margins.gain_margin if margins.stable else 0.0
+                worst[0] = min(worst[0], (phase, (case, float(factor))))
+                worst[1] = min(worst[1], (gain, (case, float(factor))))
+    return WorstCase(nominal, worst[0][0], worst[1][0], worst[0][1], worst[1][1])
 
 
 def _spectral_radius(

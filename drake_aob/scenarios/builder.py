@@ -294,7 +294,13 @@ def feedforward_design(scenario: Scenario) -> MotionFeedforward:
         KelvinBoltzmann.from_parameters(dict(config.design_tissue)),
         config.velocity_gain,
         scenario.sample_period,
-        FeedforwardTuning(settings.jerk_psd, settings.force_noise_std, settings.contact_force),
+        FeedforwardTuning(
+            settings.jerk_psd,
+            settings.force_noise_std,
+            settings.contact_force,
+            settings.model_beta_factor,
+            settings.model_alpha_factor,
+        ),
     )
 
 

@@ -6,11 +6,13 @@ each name sets the fields of ``controller`` that make it, on top of the preset o
 * ``aob``: the paper's Active Observer, as the preset has it (the paper's tuning);
 * ``aob_periodic``: the periodic AOB (harmonic oscillators at the heart and respiration rates),
   its default tuning (0.040 s rise time, oscillator covariance 1e-8 per Hz);
-* ``aob_feedforward``: the periodic AOB re-tuned for recorded motion (0.030 s, 1e-7 per Hz) with
-  the surface-motion feed-forward (jerk PSD 1e5). The tuning is the one of
-  ``python examples/recorded_heart.py --tune`` with the best worst-case compensation over the
-  test beds among the designs whose whole loop keeps PM >= 30 deg and GM >= 2 on the nominal
-  tissue and with beta doubled, trading 0.5 % of it for 8 deg of nominal phase margin;
+* ``aob_feedforward``: the periodic AOB at its default tuning (0.040 s, 1e-8 per Hz) with the
+  surface-motion feed-forward designed on the soft side of the tissue range
+  (:data:`~drake_aob.design.motion_feedforward.ROBUST_TUNING`: jerk PSD 3e4, the model's beta
+  x0.6 and alpha x0.85): its whole loop keeps PM >= 30 deg and GM >= 2 for each tissue
+  parameter, and all three, from x0.5 to x2
+  (:func:`~drake_aob.design.robustness.worst_case_margins`), at the test beds' compensation
+  of the earlier, less robust tuning (the guide's section 6);
 * ``aob_tuned``: the paper's AOB with the rise time and Qp that the tuning procedure found;
 * ``aob_elastic``, ``pi``, ``impedance``: the baselines of :mod:`drake_aob.design.controllers`,
   with the settings that ``drake-aob tune``'s procedure found for the motion
@@ -28,6 +30,7 @@ import json
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
+from drake_aob.design.motion_feedforward import ROBUST_TUNING
 from drake_aob.errors import InvalidParameterError
 from drake_aob.scenarios.scenario import ControllerConfig, Scenario
 
@@ -104,12 +107,16 @@ def _aob_periodic(scenario: Scenario) -> None:
 
 
 def _aob_feedforward(scenario: Scenario) -> None:
+    tuning = ROBUST_TUNING
     apply_settings(
         scenario,
         "aob_periodic",
-        {"rise_time": 0.030, "oscillator_covariance_per_hz": 1e-7},
-        jerk_psd=1e5,
+        {"rise_time": 0.040, "oscillator_covariance_per_hz": 1e-8},
+        jerk_psd=tuning.jerk_psd,
     )
+    feedforward = scenario.controller.feedforward
+    feedforward.model_beta_factor = tuning.model_beta_factor
+    feedforward.model_alpha_factor = tuning.model_alpha_factor
 
 
 def _tuned(kind: str, name: str) -> Callable[[Scenario], None]:

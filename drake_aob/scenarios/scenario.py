@@ -208,12 +208,17 @@ class FeedforwardConfig:
         force_noise_std: force-sensor noise the tracker assumes, N (a sensor specification,
             not the simulated noise).
         contact_force: measured force above which the feed-forward runs, N.
+        model_beta_factor, model_alpha_factor: the inverse model is the design tissue with its
+            beta and alpha times these (below 1: designed on the soft side of the tissue
+            range, which the loop tolerates best; ``FeedforwardTuning``).
     """
 
     enabled: bool = False
     jerk_psd: float = 1e5
     force_noise_std: float = 0.02
     contact_force: float = 0.2
+    model_beta_factor: float = 1.0
+    model_alpha_factor: float = 1.0
 
 
 @dataclass

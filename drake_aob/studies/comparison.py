@@ -6,7 +6,7 @@ builds its own Diagram from the scenario: nothing of pydrake crosses a process b
 measures each run against the one reference. Each controller's margins come from the same loop
 transfer function code (none for ``off``): on the nominal tissue, and the worst over the tissue
 mismatched by ``WORST_CASE_RANGE`` in each parameter and in all three (the design, and a
-feed-forward's tissue model, stay nominal: :mod:`drake_aob.design.robustness`). A periodic AOB's
+feed-forward's tissue model, stay as designed: :mod:`drake_aob.design.robustness`). A periodic AOB's
 margins are at the rates it read at the end of its run (with blind rates, not the priors it
 started from), with the worst nominal margins over every rate it read beside them.
 """
@@ -24,7 +24,7 @@ import numpy as np
 
 from drake_aob.design.controllers import build_force_controller
 from drake_aob.design.loop_transfer import design_margins
-from drake_aob.design.robustness import MISMATCH_CASES, mismatched_tissue
+from drake_aob.design.robustness import worst_case_margins
 from drake_aob.numerics import single_threaded_blas
 from drake_aob.processes import process_pool
 from drake_aob.scenarios.builder import (
@@ -69,11 +69,6 @@ ROW_KEYS = (
     "joint_limit_violations",
 )
 
-#: The tissue mismatch the worst-case margins cover: each parameter, and all three, from
-#: x0.5 to x2 of the design tissue.
-WORST_CASE_RANGE = (0.5, 2.0)
-#: Mismatch factors evaluated in that range (log-spaced; the nominal 1 among them).
-WORST_CASE_FACTORS = tuple(float(f) for f in np.geomspace(*WORST_CASE_RANGE, 9))
 #: The named controllers with oscillators at the heart and respiration rates.
 PERIODIC_CONTROLLERS = ("aob_periodic", "aob_feedforward")
 
@@ -98,19 +93,13 @@ def controller_margins(
         return dict.fromkeys(keys)
     design = _design_at(scenario, rates)
     feedforward = feedforward_design(scenario) if scenario.controller.feedforward.enabled else None
-    nominal = design_plant(scenario)
-    with single_threaded_blas():
-        margins = design_margins(design, nominal, feedforward)
-        worst_phase, worst_gain = margins.phase_margin_deg, margins.gain_margin
-        for case in MISMATCH_CASES:
-            for factor in WORST_CASE_FACTORS:
-                if factor == 1.0:
-                    continue
-                real = nominal.with_tissue(mismatched_tissue(nominal.tissue, case, factor))
-                mismatched = design_margins(design, real, feedforward)
-                worst_phase = min(worst_phase, mismatched.phase_margin_deg)
-                worst_gain = min(worst_gain, mismatched.gain_margin)
-    values = (margins.phase_margin_deg, margins.gain_margin, worst_phase, worst_gain)
+    worst = worst_case_margins(design, feedforward, plant=design_plant(scenario))
+    values = (
+        worst.nominal.phase_margin_deg,
+        worst.nominal.gain_margin,
+        worst.phase_margin_deg,
+        worst.gain_margin,
+    )
     return {key: _finite_or_none(value) for key, value in zip(keys, values, strict=True)}
 
 
