@@ -15,6 +15,11 @@ and a ``duration`` (s); the rest depends on its kind (defaults in :data:`FAULT_K
 ``contact-loss``    the surface jumps ``depth`` m away from the tool in 5 ms (default 10 mm), and
                     comes back over 0.2 s after ``duration`` (default 0.5 s)
 ``arrhythmia``      the heart rate times ``factor`` (default 1.3, 3 s; synthetic heart only)
+``tool-position``   the measured tool position (what the feed-forward, the estimators, the
+                    impedance law and the supervisor read; not the arm's joint state) is off
+                    by ``bias`` m along z and ``noise_std`` m of white noise per axis and
+                    sample (default 0.5 mm and 0.02 mm, 2 s): a kinematic calibration shift
+                    and encoder or link-flexibility error
 ==================  =========================================================================
 
 This module parses and validates them; :mod:`drake_aob.systems.faults` injects them.
@@ -38,9 +43,12 @@ FAULT_KINDS: dict[str, dict[str, float | None]] = {
     "stiffness-jump": {"start": 8.0, "duration": 2.0, "factor": 4.0},
     "contact-loss": {"start": 8.0, "duration": 0.5, "depth": 0.01},
     "arrhythmia": {"start": 8.0, "duration": 3.0, "factor": 1.3},
+    "tool-position": {"start": 8.0, "duration": 2.0, "bias": 5e-4, "noise_std": 2e-5},
 }
 #: Faults of the force reading (the sensor path), as opposed to the tissue or its motion.
 SENSOR_FAULTS = ("spike", "dropout", "nan", "stuck", "bias-drift", "noise-burst")
+#: Faults of the measured tool position.
+POSITION_FAULTS = ("tool-position",)
 #: Allowed range of each parameter (inclusive bounds; None: unbounded).
 RANGES = {
     "start": (0.0, None),
@@ -51,6 +59,9 @@ RANGES = {
     "std": (0.0, 10.0),
     "factor": (0.05, 20.0),
     "depth": (0.0, 0.1),
+    # Tool-position errors, m: beyond a centimetre it is not a measurement error.
+    "bias": (-0.01, 0.01),
+    "noise_std": (0.0, 0.005),
 }
 
 

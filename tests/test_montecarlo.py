@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from drake_aob.errors import InvalidParameterError
+from drake_aob.faults import parse_fault
 from drake_aob.scenarios.scenario import preset
 from drake_aob.studies import montecarlo
 from drake_aob.tissue.models import HuntCrossley
@@ -70,6 +71,36 @@ def test_each_run_draws_from_its_own_seed():
     assert {run.motion for run in runs} <= set(montecarlo.MOTIONS)
     with pytest.raises(InvalidParameterError, match="runs"):
         montecarlo.draw_runs(distribution, 0, seed=0)
+
+
+def test_a_tool_position_error_is_drawn_as_a_fault_of_the_run(tmp_path):
+    default = montecarlo.load_distribution()
+    path = tmp_path / "faults.yaml"
+    path.write_text(
+        "tool_position_bias: {uniform: [-0.001, 0.001]}\n"
+        "tool_position_noise_std: {uniform: [0.0, 5.0e-5]}\n"
+    )
+    distribution = montecarlo.load_distribution(path)
+    runs = montecarlo.draw_runs(distribution, 20, seed=1)
+    biases = np.array([run.tool_position_bias for run in runs])
+    assert np.all(np.abs(biases) <= 0.001) and biases.min() < 0.0 < biases.max()
+    assert all(0.0 <= run.tool_position_noise_std <= 5e-5 for run in runs)
+    # The fault draws come last: every other draw is the one the default study makes.
+    plain = montecarlo.draw_runs(default, 20, seed=1)
+    assert all(run.tool_position_bias == 0.0 for run in plain)
+    unfaulted = {"tool_position_bias": 0.0, "tool_position_noise_std": 0.0}
+    assert [dataclasses.replace(run, **unfaulted) for run in runs] == plain
+    # A run carries its error as a tool-position fault over the second half of its window.
+    scenario, _ = montecarlo.run_scenario(preset("breathing"), distribution, runs[0])
+    (fault,) = [parse_fault(text) for text in scenario.faults]
+    start = 0.5 * (distribution.metrics_start + distribution.duration)
+    assert fault.kind == "tool-position" and fault.start == start
+    assert fault.end == pytest.approx(distribution.duration)
+    assert fault.parameters["bias"] == runs[0].tool_position_bias
+    assert fault.parameters["noise_std"] == runs[0].tool_position_noise_std
+    assert montecarlo.run_scenario(preset("breathing"), default, plain[0])[0].faults == []
+    with pytest.raises(InvalidParameterError, match="tool_position_bias"):
+        montecarlo.parse_distribution({"tool_position_bias": 0.5})
 
 
 def test_a_run_scenario_carries_what_the_run_drew():
@@ -167,6 +198,7 @@ def test_the_summary_counts_successes_with_bootstrap_intervals():
     records = [
         {
             "motion": "breathing" if index % 2 else "heart",
+            "controller": "aob" if index < 20 else "aob_feedforward",
             "success": index % 4 != 0,
             "stable": index != 3,
             "bounded": True,
@@ -183,6 +215,10 @@ def test_the_summary_counts_successes_with_bootstrap_intervals():
     assert low < summary["compensation_mean"] < high
     assert summary["by_motion"]["heart"]["success_rate"] == 0.5
     assert summary["by_motion"]["breathing"]["success_rate"] == 1.0
+    assert list(summary["by_controller"]) == ["aob", "aob_feedforward"]
+    by_controller = summary["by_controller"]["aob_feedforward"]
+    assert by_controller["runs"] == 20 and by_controller["success_rate"] == 0.75
+    assert by_controller["compensation_mean"] == pytest.approx(0.5 + 0.01 * 29.5)
     assert summary["max_force_N"] == pytest.approx(2.39)
     assert summary["stable_rate"] == pytest.approx(39 / 40) and summary["errors"] == 0
 

@@ -279,3 +279,36 @@ def test_anti_windup_keeps_the_active_state_from_winding_up_while_the_command_sa
     wound, kept = run(False), run(True)
     assert wound[0] > 10.0 * kept[0]
     assert kept[1] < 2.1 < wound[1]  # and the overshoot it causes is gone
+
+
+def test_a_tool_position_error_is_a_bias_along_z_and_noise_while_active():
+    from drake_aob.systems.faults import FaultyToolPosition
+
+    fault = parse_fault("tool-position:start=1,duration=2,bias=-0.001,noise_std=2e-5")
+    system = FaultyToolPosition([fault], T, seed=3)
+    assert np.all(system.position_error(0.999) == 0.0) and np.all(system.position_error(3.0) == 0)
+    errors = np.array([system.position_error(1.0 + k * T) for k in range(1999)])
+    assert errors[:, 2].mean() == pytest.approx(-0.001, abs=3 * 2e-5 / math.sqrt(1999))
+    centred = errors - [0.0, 0.0, -0.001]
+    assert np.std(centred, axis=0) == pytest.approx([2e-5] * 3, rel=0.1)
+    assert abs(np.corrcoef(centred[:, 0], centred[:, 1])[0, 1]) < 0.1  # axes independent
+    # Held over a sample: the same error anywhere within it.
+    assert np.all(system.position_error(1.5) == system.position_error(1.5 + 0.4 * T))
+    with pytest.raises(ValueError, match="not tool-position"):
+        FaultyToolPosition([parse_fault("spike")])
+
+
+def test_a_tool_position_error_moves_the_feedforward_not_the_force_before_it():
+    # The feed-forward trusts the measured tool position: a 1 mm shift of it is a 1 mm step of
+    # its surface estimate, and the force answers; before the fault the run is the same.
+    forces = {}
+    for fault in ([], ["tool-position:start=1,duration=0.5,bias=0.001,noise_std=0"]):
+        scenario = apply_controller(preset("heart"), "aob_feedforward")
+        scenario.duration, scenario.metrics_start = 1.5, 0.5
+        scenario.faults = fault
+        run = simulate(scenario)
+        assert ("faulty_tool_position" in run.loop.systems) == bool(fault)
+        times, forces[bool(fault)] = run.signal("contact_force")
+    before, after = times < 1.0, times > 1.0
+    assert np.allclose(forces[True][before], forces[False][before], rtol=0.0, atol=1e-12)
+    assert np.max(np.abs(forces[True][after] - forces[False][after])) > 0.05

@@ -106,6 +106,9 @@ def format_summary(summary: dict[str, Any], runs: int, seed: int) -> str:
     block("all", summary)
     for motion, part in summary["by_motion"].items():
         block(motion, part)
+    if len(summary["by_controller"]) > 1:
+        for controller, part in summary["by_controller"].items():
+            block(controller, part)
     stable = summary["stable_rate"]
     lines.append(
         "  stable (loop transfer function) "

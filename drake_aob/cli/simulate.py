@@ -174,7 +174,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="append",
         metavar="NAME[:key=value,...]",
         help="inject a fault (repeatable): spike, dropout, nan, stuck, bias-drift, noise-burst, "
-        "stiffness-jump, contact-loss, arrhythmia; keys start, duration and the kind's own "
+        "stiffness-jump, contact-loss, arrhythmia, tool-position (bias and noise_std, m, on the "
+        "measured tool position); keys start, duration and the kind's own "
         "(drake_aob/faults.py lists them with their defaults)",
     )
     parser.add_argument(

@@ -46,7 +46,7 @@ from drake_aob.design.safety import SafetyLimits
 from drake_aob.design.stiffness_estimation import StiffnessEstimator
 from drake_aob.design.viscoelastic_estimation import ViscoelasticEstimator
 from drake_aob.errors import InvalidParameterError, require_positive
-from drake_aob.faults import SENSOR_FAULTS, FaultSpec, parse_fault
+from drake_aob.faults import POSITION_FAULTS, SENSOR_FAULTS, FaultSpec, parse_fault
 from drake_aob.motion import (
     RHYTHM_COLUMNS,
     Breathing,
@@ -74,7 +74,7 @@ from drake_aob.systems.baseline_controllers import (
     PiForceController,
 )
 from drake_aob.systems.disturbance import DisturbanceSource, SampledDisturbance
-from drake_aob.systems.faults import FaultySensor
+from drake_aob.systems.faults import FaultySensor, FaultyToolPosition
 from drake_aob.systems.force_sensor import ForceSensor, SampledForceSensor
 from drake_aob.systems.motion_feedforward import SurfaceMotionFeedforward
 from drake_aob.systems.operational_space import operational_space_law
@@ -481,7 +481,8 @@ class PlantHalf:
 
     Attributes:
         systems: its subsystems by key ("arm", "tissue", "disturbance", "sensor", and
-            "faulty_sensor" with sensor faults).
+            "faulty_sensor" with sensor faults, "faulty_tool_position" with tool-position
+            faults).
         inputs: ``joint_torque`` (N m), the arm's actuation.
         outputs: by :data:`PLANT_OUTPUTS`: ``arm_state`` [q; v] (rad, rad/s),
             ``measured_force`` (N, the reading with its faults), ``tool_tip_state``
@@ -620,10 +621,19 @@ def add_plant_half(
         )
         connect(reading, faulty.get_input_port())
         reading = faulty.GetOutputPort("measured_force")
+    # The tool position the controllers are told, with its faults (the logs keep the true one).
+    tool_tip = tissue.GetOutputPort("tool_tip_state")
+    position_faults = [fault for fault in faults if fault.kind in POSITION_FAULTS]
+    if position_faults:
+        systems["faulty_tool_position"] = faulty_position = builder.AddNamedSystem(
+            "faulty_tool_position", FaultyToolPosition(position_faults, T, scenario.seed)
+        )
+        connect(tool_tip, faulty_position.get_input_port())
+        tool_tip = faulty_position.GetOutputPort("tool_tip_state")
     outputs = {
         "arm_state": arm.get_state_output_port(),
         "measured_force": reading,
-        "tool_tip_state": tissue.GetOutputPort("tool_tip_state"),
+        "tool_tip_state": tool_tip,
     }
     if geometry is not None:
         # The normal at the contact point, from the tissue's geometry (not a split port: a

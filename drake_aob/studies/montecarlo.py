@@ -37,6 +37,10 @@ MOTIONS = ("breathing", "heart", "realistic_heart", "invivo", "phantom")
 FAMILIES = ("kelvin_boltzmann", "hunt_crossley", "fractional")
 CONTINUOUS = ("alpha_factor", "beta_factor", "gamma_factor", "noise_std", "heart_rate_factor")
 DISCRETE = ("tissue_family", "motion", "controller")
+#: The faults a run can draw (continuous, m): the measured tool position's bias along z and
+#: noise, a ``tool-position`` fault (:mod:`drake_aob.faults`). Drawn after the entries above,
+#: so that a study that leaves them at 0 draws the runs it drew before they existed.
+FAULT_DRAWS = ("tool_position_bias", "tool_position_noise_std")
 #: Allowed ranges of the continuous entries (inclusive).
 RANGES = {
     "alpha_factor": (0.01, 100.0),
@@ -44,6 +48,8 @@ RANGES = {
     "gamma_factor": (0.01, 100.0),
     "noise_std": (0.0, 1.0),
     "heart_rate_factor": (0.2, 5.0),
+    "tool_position_bias": (-0.01, 0.01),
+    "tool_position_noise_std": (0.0, 0.005),
 }
 
 
@@ -87,6 +93,8 @@ class Distribution:
     motion: Choice
     heart_rate_factor: Uniform
     controller: Choice
+    tool_position_bias: Uniform
+    tool_position_noise_std: Uniform
     max_force_N: float
     min_compensation: float
 
@@ -187,7 +195,7 @@ def parse_distribution(document: Any, source: str = "<distribution>") -> Distrib
     return Distribution(
         duration=duration,
         metrics_start=metrics_start,
-        **{name: _continuous(name, merged[name]) for name in CONTINUOUS},
+        **{name: _continuous(name, merged[name]) for name in CONTINUOUS + FAULT_DRAWS},
         tissue_family=_discrete("tissue_family", merged["tissue_family"], FAMILIES),
         motion=_discrete("motion", merged["motion"], MOTIONS),
         controller=_discrete("controller", merged["controller"], tuple(CONTROLLERS)),
@@ -236,6 +244,8 @@ class RunSpec:
     motion: str
     heart_rate_factor: float
     controller: str
+    tool_position_bias: float
+    tool_position_noise_std: float
 
 
 def draw_runs(distribution: Distribution, runs: int, seed: int) -> list[RunSpec]:
@@ -248,14 +258,19 @@ def draw_runs(distribution: Distribution, runs: int, seed: int) -> list[RunSpec]
         rng = np.random.default_rng(sequence)
         values = {name: getattr(distribution, name).draw(rng) for name in CONTINUOUS}
         choices = {name: getattr(distribution, name).draw(rng) for name in DISCRETE}
+        faults = {name: getattr(distribution, name).draw(rng) for name in FAULT_DRAWS}
         run_seed = int(sequence.generate_state(1)[0])
-        specs.append(RunSpec(index=index, seed=run_seed, **values, **choices))
+        specs.append(RunSpec(index=index, seed=run_seed, **values, **choices, **faults))
     return specs
 
 
 def run_scenario(base, distribution: Distribution, spec: RunSpec):
     """The scenario of one run: ``base`` (a :class:`~drake_aob.scenarios.scenario.Scenario`)
-    with the run's motion, tissue, noise, controller, seed and length."""
+    with the run's motion, tissue, noise, controller, seed, length and faults.
+
+    A drawn tool-position error appears half-way through the measured window and stays to the
+    end, so that both its step and its noise are measured (a bias present from the start would
+    be a fixed offset, which the feed-forward does not see)."""
     from drake_aob.scenarios.controllers import apply_controller
     from drake_aob.scenarios.scenario import preset
     from drake_aob.tissue.models import KelvinBoltzmann
@@ -284,6 +299,13 @@ def run_scenario(base, distribution: Distribution, spec: RunSpec):
     tissue = equivalent_model(drawn, spec.tissue_family)
     scenario.tissue.model = tissue.name
     scenario.tissue.parameters = {key: float(value) for key, value in tissue.parameters().items()}
+    if spec.tool_position_bias or spec.tool_position_noise_std:
+        start = 0.5 * (distribution.metrics_start + distribution.duration)
+        scenario.faults = [
+            *scenario.faults,
+            f"tool-position:start={start!r},duration={distribution.duration - start!r},"
+            f"bias={spec.tool_position_bias!r},noise_std={spec.tool_position_noise_std!r}",
+        ]
     return scenario, drawn
 
 
@@ -414,7 +436,7 @@ def _distribution_fields(distribution: Distribution) -> dict[str, Any]:
 
 def _distribution_from_fields(values: dict[str, Any]) -> Distribution:
     converted = dict(values)
-    for name in CONTINUOUS:
+    for name in CONTINUOUS + FAULT_DRAWS:
         converted[name] = Uniform(**values[name])
     for name in DISCRETE:
         choice = values[name]
@@ -564,8 +586,9 @@ def _bootstrap_mean(values: np.ndarray, seed: int) -> list[float] | None:
 
 
 def summarize(records: Sequence[dict[str, Any]], seed: int = 0) -> dict[str, Any]:
-    """Success rate and compensation statistics, overall and per motion, with 95 % bootstrap
-    confidence intervals of the means."""
+    """Success rate and compensation statistics, overall, per motion and per controller (in
+    the order the records first name them), with 95 % bootstrap confidence intervals of the
+    means."""
 
     def stability(group: Sequence[dict[str, Any]]) -> list[bool]:
         return [bool(r["stable"]) for r in group if r.get("stable") is not None]
@@ -600,6 +623,10 @@ def summarize(records: Sequence[dict[str, Any]], seed: int = 0) -> dict[str, Any
         motion: block([r for r in records if r["motion"] == motion])
         for motion in MOTIONS
         if any(r["motion"] == motion for r in records)
+    }
+    controllers = list(dict.fromkeys(r["controller"] for r in records))
+    overall["by_controller"] = {
+        name: block([r for r in records if r["controller"] == name]) for name in controllers
     }
     return overall
 

@@ -33,6 +33,14 @@ heart_rate_factor: {uniform: [0.8, 1.25]}
 # The controller, by name (drake-aob simulate --controller), with its design.
 controller: aob
 
+# Faults: an error of the measured tool position, m (what the feed-forward, the estimators,
+# the impedance law and the safety supervisor read): a bias along z and white noise per axis
+# and sample (a tool-position fault, drake_aob/faults.py), appearing half-way through the
+# measured window and lasting to the end; none where both are 0. The bias may be negative
+# (uniform: [-0.001, 0.001]).
+tool_position_bias: 0.0
+tool_position_noise_std: 0.0
+
 # A run succeeds when its loop is stable, it never exceeds max_force_N and it compensates at
 # least min_compensation of the motion (p2p compensation ratio).
 success:

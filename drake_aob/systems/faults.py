@@ -1,4 +1,5 @@
-"""Injected faults of the force reading, as a 1 ms system on the sensor's output."""
+"""Injected faults of the force reading and of the measured tool position, as systems on the
+sensor's and the tool tip's outputs."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import math
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from drake_aob.faults import SENSOR_FAULTS, FaultSpec
+from drake_aob.faults import POSITION_FAULTS, SENSOR_FAULTS, FaultSpec
 from drake_aob.systems.force_sensor import sensor_noise
 
 
@@ -84,3 +85,57 @@ class FaultySensor(LeafSystem):
         value = self.reading(context.get_time(), self._input.Eval(context)[0], last)
         if math.isfinite(value):
             discrete_state.set_value(np.array([value]))
+
+
+class FaultyToolPosition(LeafSystem):
+    """The measured tool position with its faults injected (:mod:`drake_aob.faults`).
+
+    ``tool-position`` adds ``bias`` along z and white noise of ``noise_std`` per axis, held over
+    each sample (a pure function of the seed and the sample, as the force sensor's noise), to
+    ``p_WoEo_W``; the velocity passes unchanged. Outside the faults the state passes unchanged.
+    The arm's own state, which the operational-space law reads, is not touched: the error is
+    in the position the controllers are told, not in the robot's servo.
+
+    Input ports:   tool_tip_state [p_WoEo_W; v_WEo_W] (m, m/s)
+    Output ports:  tool_tip_state [p_WoEo_W; v_WEo_W] (m, m/s, with the faults)
+
+    Args:
+        faults: the tool-position faults (other kinds are refused).
+        sample_period: s.
+        seed: of the noise.
+    """
+
+    def __init__(self, faults: list[FaultSpec], sample_period: float = 1e-3, seed: int = 0):
+        super().__init__()
+        wrong = [fault.kind for fault in faults if fault.kind not in POSITION_FAULTS]
+        if wrong:
+            raise ValueError(f"not tool-position faults: {wrong}")
+        self.faults = list(faults)
+        self.sample_period = sample_period
+        self.seed = seed
+        self._input = self.DeclareVectorInputPort("tool_tip_state", 6)
+        self.DeclareVectorOutputPort(
+            "tool_tip_state",
+            6,
+            self._calc_tool_tip_state,
+            prerequisites_of_calc={self.time_ticket(), self._input.ticket()},
+        )
+
+    def position_error(self, time: float) -> np.ndarray:
+        """The error added to ``p_WoEo_W`` at ``time``, m."""
+        error = np.zeros(3)
+        sample = math.floor(time / self.sample_period + 1e-6)
+        for number, fault in enumerate(self.faults):
+            if not fault.active(time):
+                continue
+            error[2] += fault.parameters["bias"]
+            if fault.parameters["noise_std"]:
+                for axis in range(3):
+                    stream = self.seed + 104729 + 3 * number + axis
+                    error[axis] += fault.parameters["noise_std"] * sensor_noise(stream, sample)
+        return error
+
+    def _calc_tool_tip_state(self, context, output):
+        state = np.array(self._input.Eval(context), copy=True)
+        state[:3] += self.position_error(context.get_time())
+        output.SetFromVector(state)
