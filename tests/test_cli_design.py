@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 STATIC = ["--alpha", "34.3", "--beta", "200", "--gamma", "0.024"]
@@ -83,6 +84,23 @@ def test_margins_json_is_a_list_of_sweep_points(run_cli):
     assert [row["delta"] for row in rows] == pytest.approx([0.8 + 0.4 * k for k in range(9)])
     assert {"delta", "phase_margin_deg", "gain_margin", "stable"} <= set(rows[0])
     assert all(row["stable"] for row in rows)
+    # Where each margin is read: the phase of the loop there is the margin's complement.
+    from drake_aob.design.active_observer import Covariances, design_active_observer
+    from drake_aob.design.loop_transfer import loop_transfer_function
+    from drake_aob.design.plant import ContactPlant
+    from drake_aob.design.robustness import mismatched_tissue
+
+    plant = ContactPlant.from_parameters(alpha=27.0, beta=190.0, gamma=0.0345)
+    design = design_active_observer(plant, [0.994] * 3, Covariances(1e-5, 1e-4, 1e-3))
+    row = rows[-1]
+    real = plant.with_tissue(mismatched_tissue(plant.tissue, "beta", row["delta"]))
+    loop = loop_transfer_function(design, real)
+    at_crossover = loop.response_at(2 * np.pi * row["crossover_frequency_hz"])
+    assert abs(at_crossover) == pytest.approx(1.0, abs=1e-6)
+    phase = np.degrees(np.angle(at_crossover))
+    assert 180.0 - abs(phase) == pytest.approx(row["phase_margin_deg"], abs=1e-6)
+    at_phase_crossover = loop.response_at(2 * np.pi * row["phase_crossover_frequency_hz"])
+    assert 1.0 / abs(at_phase_crossover) == pytest.approx(row["gain_margin"], rel=1e-6)
 
 
 def test_margins_text_reports_the_instability_onset(run_cli, tmp_path):

@@ -74,6 +74,10 @@ def run(arguments: argparse.Namespace) -> int:
             "phase_margin_deg": finite_or_none(point.margins.phase_margin_deg),
             "gain_margin": finite_or_none(point.margins.gain_margin),
             "lower_gain_margin": point.margins.lower_gain_margin,
+            "crossover_frequency_hz": finite_or_none(point.margins.crossover_frequency_hz),
+            "phase_crossover_frequency_hz": finite_or_none(
+                point.margins.phase_crossover_frequency_hz
+            ),
             "stable": point.margins.stable,
         }
         for point in points
@@ -82,13 +86,20 @@ def run(arguments: argparse.Namespace) -> int:
         print_json(rows)
     else:
         lower, upper = instability_onset(design, arguments.case, feedforward=feedforward)
-        print(f"{'delta':>8} {'PM (deg)':>10} {'GM':>10}  stable")
+        # Where each margin is read says which part of the loop sets it.
+        print(f"{'delta':>8} {'PM (deg)':>10} {'at (Hz)':>8} {'GM':>10} {'at (Hz)':>8}  stable")
+
+        def shown(value: float | None, pattern: str) -> str:
+            return format(value if value is not None else float("inf"), pattern)
+
+        def at(value: float | None) -> str:
+            return f"{'-':>8}" if value is None else f"{value:8.2f}"
+
         for row in rows:
-            pm = row["phase_margin_deg"]
-            gm = row["gain_margin"]
             print(
-                f"{row['delta']:8.4f} {pm if pm is not None else float('inf'):10.3f} "
-                f"{gm if gm is not None else float('inf'):10.4g}  {row['stable']}"
+                f"{row['delta']:8.4f} {shown(row['phase_margin_deg'], '10.3f')} "
+                f"{at(row['crossover_frequency_hz'])} {shown(row['gain_margin'], '10.4g')} "
+                f"{at(row['phase_crossover_frequency_hz'])}  {row['stable']}"
             )
         print(
             f"case {arguments.case}: unstable for delta >= "
