@@ -73,6 +73,23 @@ def test_each_run_draws_from_its_own_seed():
         montecarlo.draw_runs(distribution, 0, seed=0)
 
 
+def test_listed_controllers_each_run_every_draw(tmp_path):
+    path = tmp_path / "paired.yaml"
+    path.write_text("controllers: [aob, aob_feedforward, pi]\n")
+    distribution = montecarlo.load_distribution(path)
+    runs = montecarlo.draw_runs(distribution, 7, seed=2)
+    assert [run.controller for run in runs] == ["aob", "aob_feedforward", "pi"] * 2 + ["aob"]
+    # A group is one draw of everything else: the draw a study without the list makes first.
+    unpaired = montecarlo.draw_runs(montecarlo.load_distribution(), 3, seed=2)
+    for group, plain in enumerate(unpaired):
+        for run in runs[3 * group : 3 * group + 3]:
+            assert dataclasses.replace(run, index=plain.index, controller=plain.controller) == plain
+    for text in ("controllers: [aob, aob]", "controllers: [lqr]", "controllers: aob"):
+        path.write_text(text + "\n")
+        with pytest.raises(InvalidParameterError, match="distribution controllers"):
+            montecarlo.load_distribution(path)
+
+
 def test_a_tool_position_error_is_drawn_as_a_fault_of_the_run(tmp_path):
     default = montecarlo.load_distribution()
     path = tmp_path / "faults.yaml"

@@ -97,6 +97,7 @@ class Distribution:
     tool_position_noise_std: Uniform
     max_force_N: float
     min_compensation: float
+    controllers: tuple[str, ...] = ()
 
 
 def _continuous(name: str, value: Any) -> Uniform:
@@ -186,6 +187,17 @@ def parse_distribution(document: Any, source: str = "<distribution>") -> Distrib
             raise InvalidParameterError(f"distribution {name}", value, f"in [{low:g}, {high:g}]")
         return float(value)
 
+    controllers = merged.get("controllers") or []
+    if not (
+        isinstance(controllers, list)
+        and all(isinstance(name, str) and name in CONTROLLERS for name in controllers)
+        and len(set(controllers)) == len(controllers)
+    ):
+        raise InvalidParameterError(
+            "distribution controllers",
+            controllers,
+            f"a list of distinct controller names, each one of {', '.join(CONTROLLERS)}",
+        )
     duration = number("duration", merged["duration"], 0.5, 3600.0)
     metrics_start = number("metrics_start", merged["metrics_start"], 0.0, 3600.0)
     if metrics_start >= duration:
@@ -203,6 +215,7 @@ def parse_distribution(document: Any, source: str = "<distribution>") -> Distrib
         min_compensation=number(
             "success.min_compensation", success["min_compensation"], -100.0, 1.0
         ),
+        controllers=tuple(controllers),
     )
 
 
@@ -249,16 +262,25 @@ class RunSpec:
 
 
 def draw_runs(distribution: Distribution, runs: int, seed: int) -> list[RunSpec]:
-    """``runs`` draws, each from its own seed sequence ``[seed, index]``."""
+    """``runs`` draws, each from its own seed sequence ``[seed, index]``.
+
+    With ``controllers`` listed, the runs go by groups of one draw (seed sequence
+    ``[seed, group]``) run with each listed controller in turn: the controllers are compared on
+    the same tissue, motion, noise and faults (a paired study); ``controller`` is not drawn.
+    """
     if runs < 1:
         raise InvalidParameterError("runs", runs, ">= 1")
+    paired = distribution.controllers
     specs = []
     for index in range(runs):
-        sequence = np.random.SeedSequence([seed, index])
+        draw = index // len(paired) if paired else index
+        sequence = np.random.SeedSequence([seed, draw])
         rng = np.random.default_rng(sequence)
         values = {name: getattr(distribution, name).draw(rng) for name in CONTINUOUS}
         choices = {name: getattr(distribution, name).draw(rng) for name in DISCRETE}
         faults = {name: getattr(distribution, name).draw(rng) for name in FAULT_DRAWS}
+        if paired:
+            choices["controller"] = paired[index % len(paired)]
         run_seed = int(sequence.generate_state(1)[0])
         specs.append(RunSpec(index=index, seed=run_seed, **values, **choices, **faults))
     return specs
@@ -441,6 +463,7 @@ def _distribution_from_fields(values: dict[str, Any]) -> Distribution:
     for name in DISCRETE:
         choice = values[name]
         converted[name] = Choice(tuple(choice["options"]), tuple(choice["weights"]))
+    converted["controllers"] = tuple(values["controllers"])
     return Distribution(**converted)
 
 

@@ -30,8 +30,12 @@ noise_std: {uniform: [0.0, 0.04]}
 motion: {breathing: 0.4, heart: 0.3, realistic_heart: 0.3}
 heart_rate_factor: {uniform: [0.8, 1.25]}
 
-# The controller, by name (drake-aob simulate --controller), with its design.
+# The controller, by name (drake-aob simulate --controller), with its design; or, to compare
+# controllers on the same draws, a list of them (controllers: [aob, aob_feedforward]): the
+# runs then go by groups of one draw of everything else, run with each listed controller in
+# turn, and controller is not drawn.
 controller: aob
+controllers: []
 
 # Faults: an error of the measured tool position, m (what the feed-forward, the estimators,
 # the impedance law and the safety supervisor read): a bias along z and white noise per axis
