@@ -188,3 +188,26 @@ def test_a_design_below_the_papers_30_deg_is_flagged_and_still_printed(run_cli):
     assert err == f"drake-aob design: warning: {report['warnings'][0]}\n"
     code, out, err = run_cli(*argv)
     assert code == 0 and "margins    phase" in out and "below the 30 deg" in err
+
+
+def test_the_feedforward_model_factors_scale_its_tissue_model(run_cli):
+    code, out, _ = run_cli(
+        "design",
+        "--controller",
+        "aob_periodic",
+        "--alpha",
+        "5",
+        "--beta",
+        "290",
+        "--gamma",
+        "0.02",
+        "--feedforward",
+        "--feedforward-beta-factor",
+        "0.6",
+        "--feedforward-alpha-factor",
+        "0.85",
+        "--json",
+    )
+    assert code == 0
+    model = json.loads(out)["feedforward"]["model_tissue"]
+    assert model == pytest.approx({"alpha": 0.85 * 5, "beta": 0.6 * 290, "gamma": 0.02})

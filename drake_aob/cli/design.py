@@ -46,6 +46,7 @@ def design_report(design, margins, feedforward=None) -> dict[str, Any]:
         else {
             "jerk_psd": feedforward.tuning.jerk_psd,
             "force_noise_std": feedforward.tuning.force_noise_std,
+            "model_tissue": feedforward.tissue.parameters(),
             "tracker_gain": feedforward.gain.tolist(),
         },
         "tissue": plant.tissue.parameters(),
@@ -97,8 +98,10 @@ def format_design(report: dict[str, Any]) -> str:
             f"{rates['heart']:g} Hz and their harmonics"
         )
     if report["feedforward"] is not None:
+        model = ", ".join(f"{k} {v:g}" for k, v in report["feedforward"]["model_tissue"].items())
         lines.append(
-            f"feed-fwd   surface tracker, jerk PSD {report['feedforward']['jerk_psd']:g} m^2/s^5"
+            f"feed-fwd   surface tracker, jerk PSD {report['feedforward']['jerk_psd']:g} m^2/s^5, "
+            f"on the model {model}"
         )
     lines.append(
         f"AOB        Qx={cov['Qx']:g}, Qp={cov['Qp']:g}, R={cov['R']:g}; K = ["
