@@ -11,8 +11,9 @@ each name sets the fields of ``controller`` that make it, on top of the preset o
   (:data:`~drake_aob.design.motion_feedforward.ROBUST_TUNING`: jerk PSD 3e4, the model's beta
   x0.6 and alpha x0.85): its whole loop keeps PM >= 30 deg and GM >= 2 for each tissue
   parameter, and all three, from x0.5 to x2
-  (:func:`~drake_aob.design.robustness.worst_case_margins`), at the test beds' compensation
-  of the earlier, less robust tuning (the guide's section 6);
+  (:func:`~drake_aob.design.robustness.worst_case_margins`), at about the steady-state
+  compensation of its first tuning (0.030 s, 1e-7 per Hz, jerk PSD 1e5, the model on the
+  design tissue), settling slower after the first contact (the guide's section 6);
 * ``aob_tuned``: the paper's AOB with the rise time and Qp that the tuning procedure found;
 * ``aob_elastic``, ``pi``, ``impedance``: the baselines of :mod:`drake_aob.design.controllers`,
   with the settings that ``drake-aob tune``'s procedure found for the motion
