@@ -104,10 +104,13 @@ def test_rate_flags_name_every_controller_that_uses_them(command):
         for name in CONTROLLERS
         if CONTROLLERS[name] and _kind(preset("heart"), name) == "aob_periodic"
     ]
-    assert periodic == ["aob_periodic", "aob_feedforward"]
+    assert periodic == ["aob_periodic", "aob_feedforward", "aob_feedforward_robust"]
     for option in ("--rates", "--heart-rate", "--respiration-rate"):
+        text = help_of(command, option).replace(
+            "aob_feedforward(_robust)", "aob_feedforward aob_feedforward_robust"
+        )
         for name in periodic:
-            assert name in help_of(command, option), (command, option, name)
+            assert name in text, (command, option, name)
 
 
 def _kind(scenario, name: str) -> str:

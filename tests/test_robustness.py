@@ -77,7 +77,7 @@ def _shipped(name: str, **feedforward_fields: float):
 
 
 def test_worst_case_margins_are_the_sweeps_minimum_with_a_feedforward():
-    design, feedforward = _shipped("aob_feedforward")
+    design, feedforward = _shipped("aob_feedforward_robust")
     factors = (0.5, 2.0)
     worst = worst_case_margins(design, feedforward, factors=factors)
     points = {
@@ -93,17 +93,17 @@ def test_worst_case_margins_are_the_sweeps_minimum_with_a_feedforward():
     assert worst.nominal == design_margins(design, None, feedforward)
 
 
-def test_recommended_design_keeps_the_margins_over_the_tissue_range():
-    # aob_feedforward must keep PM >= 30 deg and GM >= 2 for each of alpha, beta, gamma and all
-    # three from x0.5 to x2 (the paper's worst-case criterion), feed-forward path included.
-    design, feedforward = _shipped("aob_feedforward")
+def test_the_robust_feedforward_design_keeps_the_margins_over_the_tissue_range():
+    # aob_feedforward_robust must keep PM >= 30 deg and GM >= 2 for each of alpha, beta, gamma
+    # and all three from x0.5 to x2 (the paper's worst-case criterion), feed-forward path included.
+    design, feedforward = _shipped("aob_feedforward_robust")
     worst = worst_case_margins(design, feedforward)
     assert worst.phase_margin_deg >= MIN_PHASE_MARGIN, worst.phase_margin_at
     assert worst.gain_margin >= MIN_GAIN_MARGIN, worst.gain_margin_at
     # The same loop with the feed-forward's model on the design tissue misses the gain margin
     # on tissue softer than the model: the model factors are what buys the margin.
     design, nominal_model = _shipped(
-        "aob_feedforward", model_beta_factor=1.0, model_alpha_factor=1.0
+        "aob_feedforward_robust", model_beta_factor=1.0, model_alpha_factor=1.0
     )
     worst = worst_case_margins(design, nominal_model, factors=(0.5, 2.0))
     assert worst.gain_margin < MIN_GAIN_MARGIN

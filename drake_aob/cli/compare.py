@@ -108,18 +108,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--heart-rate",
         type=finite_float,
         metavar="HZ",
-        help="aob_periodic, aob_feedforward: a known heart rate, Hz (for a recording)",
+        help="aob_periodic, aob_feedforward(_robust): a known heart rate, Hz (for a recording)",
     )
     parser.add_argument(
         "--respiration-rate",
         type=finite_float,
         metavar="HZ",
-        help="aob_periodic, aob_feedforward: a known respiration rate, Hz (for a recording)",
+        help="aob_periodic, aob_feedforward(_robust): a known respiration rate, Hz (for a "
+        "recording)",
     )
     parser.add_argument(
         "--rates",
         choices=("known", "estimated", "true"),
-        help="the periodic controllers' rates (aob_periodic, aob_feedforward): the ventilator and "
+        help="the periodic controllers' rates (aob_periodic, aob_feedforward(_robust)): the "
+        "ventilator and "
         "ECG, or a recording's rate columns, or --heart-rate/--respiration-rate (known, default); "
         "estimated blind; or the synthetic heart's true rate (simulation only)",
     )

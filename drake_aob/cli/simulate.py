@@ -28,6 +28,7 @@ CONTROLLER_CHOICES = (
     "aob_tuned",
     "aob_periodic",
     "aob_feedforward",
+    "aob_feedforward_robust",
     "aob_elastic",
     "pi",
     "impedance",
@@ -140,20 +141,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--heart-rate",
         type=finite_float,
         metavar="HZ",
-        help="aob_periodic, aob_feedforward: a constant known heart rate, Hz (instead of the "
+        help="aob_periodic, aob_feedforward(_robust): a constant known heart rate, Hz (instead of "
+        "the "
         "motion's ECG or columns)",
     )
     parser.add_argument(
         "--respiration-rate",
         type=finite_float,
         metavar="HZ",
-        help="aob_periodic, aob_feedforward: a constant known respiration rate, Hz (the "
+        help="aob_periodic, aob_feedforward(_robust): a constant known respiration rate, Hz (the "
         "ventilator setting)",
     )
     parser.add_argument(
         "--rates",
         choices=("known", "estimated", "true"),
-        help="aob_periodic, aob_feedforward: rates from the ventilator and ECG (known, default), "
+        help="aob_periodic, aob_feedforward(_robust): rates from the ventilator and ECG (known, "
+        "default), "
         "estimated blind, or the synthetic heart's true instantaneous rate (a simulation-only "
         "bound)",
     )
@@ -161,13 +164,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--heart-harmonics",
         type=int,
         metavar="COUNT",
-        help="aob_periodic, aob_feedforward: heartbeat harmonics in the model (default 4)",
+        help="aob_periodic, aob_feedforward(_robust): heartbeat harmonics in the model (default 4)",
     )
     parser.add_argument(
         "--respiration-harmonics",
         type=int,
         metavar="COUNT",
-        help="aob_periodic, aob_feedforward: respiration harmonics in the model (default 2)",
+        help="aob_periodic, aob_feedforward(_robust): respiration harmonics in the model (default "
+        "2)",
     )
     parser.add_argument(
         "--fault",

@@ -99,8 +99,8 @@ class FeedforwardTuning:
                 raise InvalidParameterError(name, value, "> 0 and <= 10")
 
 
-#: The feed-forward of the recommended design, ``--controller aob_feedforward`` (with the
-#: periodic AOB's default tuning): the tracker at jerk PSD 3e4 on a model with 0.6 times the
+#: The feed-forward of ``--controller aob_feedforward_robust`` (with the periodic AOB's
+#: default tuning): the tracker at jerk PSD 3e4 on a model with 0.6 times the
 #: design tissue's beta and 0.85 times its alpha, which keeps PM >= 30 deg and GM >= 2 for
 #: each of alpha, beta and gamma, and all three, from x0.5 to x2 (the guide's section 6).
 ROBUST_TUNING = FeedforwardTuning(jerk_psd=3e4, model_beta_factor=0.6, model_alpha_factor=0.85)

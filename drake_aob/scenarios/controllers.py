@@ -6,14 +6,20 @@ each name sets the fields of ``controller`` that make it, on top of the preset o
 * ``aob``: the paper's Active Observer, as the preset has it (the paper's tuning);
 * ``aob_periodic``: the periodic AOB (harmonic oscillators at the heart and respiration rates),
   its default tuning (0.040 s rise time, oscillator covariance 1e-8 per Hz);
-* ``aob_feedforward``: the periodic AOB at its default tuning (0.040 s, 1e-8 per Hz) with the
-  surface-motion feed-forward designed on the soft side of the tissue range
+* ``aob_feedforward``: the periodic AOB re-tuned for recorded motion (0.030 s, 1e-7 per Hz) with
+  the surface-motion feed-forward (jerk PSD 1e5, its model the design tissue): the tuning of
+  ``python examples/recorded_heart.py --tune``, best worst-case compensation over the test beds
+  among the designs whose whole loop keeps PM >= 30 deg and GM >= 2 on the nominal tissue and
+  with beta doubled. Over x0.5-x2 of each tissue parameter it keeps PM 22.8 deg and GM 1.56 at
+  worst (on tissue softer than the feed-forward's model); every ``aob_feedforward`` figure of
+  the README and the guide is this one's;
+* ``aob_feedforward_robust``: the periodic AOB at its default tuning (0.040 s, 1e-8 per Hz) with
+  the feed-forward designed on the soft side of the tissue range
   (:data:`~drake_aob.design.motion_feedforward.ROBUST_TUNING`: jerk PSD 3e4, the model's beta
   x0.6 and alpha x0.85): its whole loop keeps PM >= 30 deg and GM >= 2 for each tissue
   parameter, and all three, from x0.5 to x2
-  (:func:`~drake_aob.design.robustness.worst_case_margins`), at about the steady-state
-  compensation of its first tuning (0.030 s, 1e-7 per Hz, jerk PSD 1e5, the model on the
-  design tissue), settling slower after the first contact (the guide's section 6);
+  (:func:`~drake_aob.design.robustness.worst_case_margins`), at about ``aob_feedforward``'s
+  steady-state compensation, settling slower after the first contact (the guide's section 6);
 * ``aob_tuned``: the paper's AOB with the rise time and Qp that the tuning procedure found;
 * ``aob_elastic``, ``pi``, ``impedance``: the baselines of :mod:`drake_aob.design.controllers`,
   with the settings that ``drake-aob tune``'s procedure found for the motion
@@ -108,6 +114,15 @@ def _aob_periodic(scenario: Scenario) -> None:
 
 
 def _aob_feedforward(scenario: Scenario) -> None:
+    apply_settings(
+        scenario,
+        "aob_periodic",
+        {"rise_time": 0.030, "oscillator_covariance_per_hz": 1e-7},
+        jerk_psd=1e5,
+    )
+
+
+def _aob_feedforward_robust(scenario: Scenario) -> None:
     tuning = ROBUST_TUNING
     apply_settings(
         scenario,
@@ -138,6 +153,7 @@ CONTROLLERS: dict[str, Callable[[Scenario], None]] = {
     "aob_tuned": _tuned("aob", "aob_tuned"),
     "aob_periodic": _aob_periodic,
     "aob_feedforward": _aob_feedforward,
+    "aob_feedforward_robust": _aob_feedforward_robust,
     "aob_elastic": _tuned("aob_elastic", "aob_elastic"),
     "pi": _tuned("pi", "pi"),
     "impedance": _tuned("impedance", "impedance"),

@@ -70,7 +70,7 @@ ROW_KEYS = (
 )
 
 #: The named controllers with oscillators at the heart and respiration rates.
-PERIODIC_CONTROLLERS = ("aob_periodic", "aob_feedforward")
+PERIODIC_CONTROLLERS = ("aob_periodic", "aob_feedforward", "aob_feedforward_robust")
 
 
 def _finite_or_none(value: float) -> float | None:
