@@ -33,7 +33,7 @@ from pydrake.systems.framework import EventStatus
 
 from drake_aob.design.safety import HOLD, MODES
 from drake_aob.errors import InvalidParameterError
-from drake_aob.hardware.lcmlog import read_lcm_log
+from drake_aob.hardware.lcmlog import CONTROLLER_CHANNEL, read_controller_trace, read_lcm_log
 from drake_aob.hardware.link import FaultyLink, parse_link_fault
 from drake_aob.hardware.messages import message_utime, restamped
 from drake_aob.hardware.processes import Channels, build_lockstep
@@ -258,7 +258,12 @@ def test_startup_holds_then_approaches_then_retracts(tmp_path):
     assert report["compensation_ratio"] is None and report["max_force_N"] == 0.0
     assert report["statuses_answered"] > 0.5 * report["cycles"]
     channels = {channel for _, channel, _ in read_lcm_log(log)}
-    assert channels == {"IIWA_STATUS", "IIWA_COMMAND", "FORCE_TORQUE"}
+    assert channels == {"IIWA_STATUS", "IIWA_COMMAND", "FORCE_TORQUE", CONTROLLER_CHANNEL}
+    # The controller's own signals, one sample a cycle: off the tissue it reapproaches.
+    _, trace = read_controller_trace(log)
+    assert trace["measured_force"].size == report["cycles"]
+    assert MODES[int(trace["supervisor_mode"][0])] == "reapproach"
+    assert np.all(trace["desired_force"] == scenario.controller.desired_force)
 
 
 def test_run_without_status_is_one_line_and_exit_2(run_cli):

@@ -31,6 +31,7 @@ COMMANDS = {
     "crosscheck": ("crosscheck", "Drake linearisation versus the analytic loop margins"),
     "run": ("run", "run the controller on a robot over LCM, in real time"),
     "sim-robot": ("sim_robot", "a simulated robot on LCM, standing in for the hardware"),
+    "plot-log": ("plot_log", "draw a run --log LCM log as simulate draws a run"),
 }
 
 

@@ -111,8 +111,8 @@ class ControllerSide:
         controller: the controller half.
         arm_model: the plant its law computes with.
         systems: the LCM-side systems by key ("status_receiver", "status_time" (its
-            ``time_measured`` port: the status's stamp), "force_receiver", "watchdog",
-            "shutdown", "command_publisher").
+            ``time_measured`` port: the status's stamp), "tool_tip_kinematics",
+            "force_receiver", "watchdog", "shutdown", "command_publisher").
     """
 
     controller: ControllerHalf
@@ -170,7 +170,7 @@ def add_controller_side(
     arm_state = add("arm_state", Multiplexer([n, n]))
     connect(status.position, arm_state.get_input_port(0))
     connect(status.velocity, arm_state.get_input_port(1))
-    tool = add("tool_tip_kinematics", ToolTipKinematics(arm_model))
+    systems["tool_tip_kinematics"] = tool = add("tool_tip_kinematics", ToolTipKinematics(arm_model))
     connect(arm_state.get_output_port(), tool.get_input_port())
     force_subscriber = add(
         "force_subscriber", LcmSubscriberSystem(channels.force, ForceTorqueSerializer(), lcm)

@@ -27,7 +27,7 @@ from pydrake.systems.primitives import LogVectorOutput
 
 from drake_aob.design.safety import FAULTS, MODES
 from drake_aob.errors import DrakeAobError
-from drake_aob.hardware.lcmlog import LcmLogWriter
+from drake_aob.hardware.lcmlog import CONTROLLER_CHANNEL, LcmLogWriter, trace_message
 from drake_aob.hardware.link import FaultyLink, LinkFault
 from drake_aob.hardware.messages import restamped
 from drake_aob.hardware.processes import (
@@ -276,7 +276,9 @@ def run_controller(
             lcm.HandleSubscriptions(0)
             status = decode_status(driver, latest[channels.status])
             lcm.Publish(channels.command, hold_command(driver, status))
-        report.extra["interrupted"] = _control(process, duration, retract_time, report, status)
+        report.extra["interrupted"] = _control(
+            process, duration, retract_time, report, status, writer
+        )
         lcm.Publish(
             channels.command, hold_command(driver, decode_status(driver, latest[channels.status]))
         )
@@ -292,7 +294,34 @@ def _step(simulator: Simulator, side: ControllerSide, time: float) -> None:
     side.forward_commands()
 
 
-def _control(process, duration, retract_time, report, status) -> bool:
+def _trace_ports(side: ControllerSide, context) -> list[tuple[Any, Any, int] | None]:
+    """(port, its system's context, the entry) of each of :data:`TRACE_SIGNALS` but the
+    desired force; None where the controller has no such system (no AOB: no active state)."""
+    systems, half = side.systems, side.controller.systems
+    sources = (
+        (systems["force_receiver"], "measured_force", 0),
+        (half.get("controller"), "control", 0),
+        (half.get("aob"), "active_state", 0),
+        (systems["tool_tip_kinematics"], "tool_tip_state", 2),
+        (half["supervisor"], "status", 0),
+    )
+    return [
+        None
+        if system is None
+        else (system.GetOutputPort(name), system.GetMyContextFromRoot(context), index)
+        for system, name, index in sources
+    ]
+
+
+def _trace(ports: list[tuple[Any, Any, int] | None], desired: float) -> list[float]:
+    """One cycle's :data:`TRACE_SIGNALS`."""
+    force, control, active, height, mode = (
+        math.nan if entry is None else float(entry[0].Eval(entry[1])[entry[2]]) for entry in ports
+    )
+    return [force, desired, control, active, height, mode]
+
+
+def _control(process, duration, retract_time, report, status, writer=None) -> bool:
     side, scenario = process.side, process.scenario
     T = scenario.sample_period
     simulator = process.simulator
@@ -311,6 +340,8 @@ def _control(process, duration, retract_time, report, status) -> bool:
         "force": (force.GetOutputPort("measured_force"), force),
     }
     contexts = {key: system.GetMyContextFromRoot(context) for key, (_, system) in ports.items()}
+    trace_ports = _trace_ports(side, context) if writer is not None else None
+    desired = scenario.controller.desired_force
     previous = {"link": 0, "mode": None}
     answered = set()
     loop = PacedLoop(T, report)
@@ -327,6 +358,11 @@ def _control(process, duration, retract_time, report, status) -> bool:
             interrupted = True
             report.interrupted_by = signal_of(error)
         now = k * T
+        if trace_ports is not None:
+            writer.write(
+                CONTROLLER_CHANNEL,
+                trace_message(_trace(trace_ports, desired), round(time.time() * 1e6)),
+            )
         stamp = ports["status_time"][0].Eval(contexts["status_time"])[0]
         if stamp not in answered:
             answered.add(stamp)

@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from drake_aob.design.safety import ENGAGED
 from drake_aob.plots import new_figure, save_figure
 from drake_aob.scenarios.experiment import ExperimentResult
 
@@ -251,3 +252,60 @@ def plot_force_errors(
     grey and dashed (a controller "off" beside it is the same run and not drawn again), every
     controller in its own colour, the legend beside the axes."""
     return save_figure(force_error_figure(signals, title=title, window=window), path)
+
+
+def hardware_log_figure(times: np.ndarray, signals: dict[str, np.ndarray], *, title: str) -> Any:
+    """The figure of :func:`plot_hardware_log`, not saved (for a caller to add to or test)."""
+    desired = float(signals["desired_force"][0])
+    has_active = bool(np.any(np.isfinite(signals["active_state"])))
+    figure, axes = new_figure(3 + has_active, 1, width=8.0, height=2.4, sharex=True)
+    column = [row[0] for row in axes]
+    # Errors are measured from the first sample the force controller was in charge (engaged).
+    engaged = np.flatnonzero(signals["supervisor_mode"] == ENGAGED)
+    start = float(times[engaged[0]]) if engaged.size else float(times[0])
+    force = signals["measured_force"]
+    axis = column[0]
+    axis.plot(times, force, color="k", lw=1.0, label="measured (the sensor's reading)")
+    axis.axhline(desired, color="0.5", ls="--", lw=0.8, label=f"desired {desired:g} N")
+    axis.set(ylabel="force (N)", title=title)
+    axis = column[1]
+    axis.plot(times, force - desired, color="k", lw=1.0, label="measured - desired")
+    finite = np.isfinite(force)
+    if np.any(finite & (times >= start)):
+        axis.set_ylim(*steady_limits(times[finite], force[finite] - desired, start))
+    axis.set(ylabel="force error (N)", title="force error, from the first engaged sample")
+    axis = column[2]
+    axis.plot(times, signals["control"], color="C0", lw=1.0, label="force controller")
+    axis.set(ylabel="command (m/s^2)", title="control input: the commanded acceleration")
+    if has_active:
+        axis = column[3]
+        axis.plot(times, signals["active_state"], color="C1", lw=1.0, label="active state")
+        axis.set(ylabel="acceleration (m/s^2)", title="active state: the AOB's estimate")
+    # The tool tip's height beside the last panel, where simulate draws the surface's motion.
+    axis = column[-1]
+    twin = axis.twinx()
+    height = signals["tool_tip_z"]
+    twin.plot(times, 1e3 * (height - height[0]), color="0.6", lw=0.8, label="tool tip (right)")
+    twin.set_ylabel("tool tip height (mm)", color="0.5")
+    axis.set_xlabel("time (s)")
+    for index, axis in enumerate(column):
+        axis.axvline(start, color="0.6", ls=":", lw=0.9, label=f"engaged at t = {start:.2f} s")
+        axis.grid(alpha=0.3)
+        handles, labels = axis.get_legend_handles_labels()
+        owner = axis
+        if index == len(column) - 1:
+            extra_handles, extra_labels = twin.get_legend_handles_labels()
+            handles, labels, owner = handles + extra_handles, labels + extra_labels, twin
+        owner.legend(handles, labels, fontsize=7, loc="upper right")
+    return figure
+
+
+def plot_hardware_log(
+    times: np.ndarray, signals: dict[str, np.ndarray], path: Path, *, title: str
+) -> Path:
+    """A ``drake-aob run`` on a robot as :func:`plot_experiment` draws a simulated run: the
+    force against the desired one, its error, the control input and the AOB's active state,
+    each against time (``signals``: :data:`drake_aob.hardware.lcmlog.TRACE_SIGNALS`). On a
+    robot the true contact force and the surface's motion are unknown: the sensor's reading
+    and the tool tip's height (from the joints) stand in."""
+    return save_figure(hardware_log_figure(times, signals, title=title), path)
