@@ -1,14 +1,16 @@
 """The fault matrix: every fault on breathing and heart motion, the paper's and the periodic AOB.
 
-    python examples/fault_matrix.py [--workers 2] [--json FILE] [--quick]
+    python examples/fault_matrix.py [--workers 2] [--json FILE] [--quick | --link]
 
 Each cell is a 10 s run of the experiment's preset with the safety supervisor on (force limit
 5 N) and one fault at t = 6 s at its default parameters (drake_aob.faults), beside the same run
 without a fault ("none"). Prints the matrix as markdown, first compactly (one row per fault: the
 maximum true contact force after the fault, the time above the limit if any, the detection
 time), then one row per cell (NaN-free, the samples above the limit, when the supervisor first
-reacted and to what, when it handed back to the controller). --json writes the cells as well
-(refusing to overwrite a file).
+reacted and to what, when it handed back to the controller). --link runs the faults of the LCM
+link instead (drake_aob.hardware.link: each cell both halves over LCM in lockstep, the link
+watchdog on) on breathing and heart motion with the paper's AOB. --json writes the cells as
+well (refusing to overwrite a file).
 """
 
 from __future__ import annotations
@@ -18,16 +20,24 @@ import json
 import sys
 from pathlib import Path
 
-from drake_aob.studies.fault_matrix import as_json, compact_table, fault_matrix, markdown_table
+from drake_aob.studies.fault_matrix import (
+    LINK_FAULTS,
+    as_json,
+    compact_table,
+    fault_matrix,
+    markdown_table,
+)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--json", type=Path, metavar="FILE")
-    parser.add_argument(
+    modes = parser.add_mutually_exclusive_group()
+    modes.add_argument(
         "--quick", action="store_true", help="a smoke run: three faults on breathing, 2 s runs"
     )
+    modes.add_argument("--link", action="store_true", help="the faults of the LCM link")
     arguments = parser.parse_args()
     if arguments.json is not None and arguments.json.exists():
         parser.error(f"--json {arguments.json} exists; choose another file")
@@ -38,6 +48,8 @@ def main() -> None:
     if arguments.quick:
         options = {"experiments": ("breathing",), "controllers": ("aob",), "start": 1.0}
         options |= {"faults": ("none", "spike", "nan"), "duration": 2.0}
+    elif arguments.link:
+        options = {"controllers": ("aob",), "faults": ("none", *LINK_FAULTS)}
     else:
         options = {}
     cells = fault_matrix(workers=arguments.workers, progress=report, **options)

@@ -42,3 +42,14 @@ def test_the_matrix_reports_what_the_supervisor_saw_and_what_the_tissue_felt():
     compact = compact_table(cells).splitlines()
     assert compact[0] == "| fault | breathing, aob |" and compact[3].startswith("| nan | ")
     assert compact[3].endswith(", 0 ms |") and "over" not in compact[3]
+
+
+def test_a_link_fault_runs_over_lcm_and_the_watchdog_makes_the_supervisor_hold():
+    (cell,) = fault_matrix(("breathing",), ("aob",), ("drop-status",), start=0.2, duration=0.4)
+    assert cell_scenario("breathing", "aob", "drop-status", 0.2, 0.4).faults == []
+    # No status for 50 ms: stale 5 ms after the last (the watchdog's default), the reading
+    # withheld (NaN, "missing") from the next sample; fresh again at 50 ms, engaged 50 ms
+    # after the faults cleared (the supervisor's clear time).
+    assert cell.detected_as == "missing" and 0.005 < cell.detection_s < 0.009
+    assert 0.09 < cell.reengaged_s < 0.12
+    assert cell.nan_free and cell.violations == 0

@@ -28,15 +28,13 @@ from drake import (
     lcmt_panda_status,
 )
 from pydrake.lcm import DrakeLcm
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import EventStatus
 
 from drake_aob.design.safety import HOLD, MODES
 from drake_aob.errors import InvalidParameterError
 from drake_aob.hardware.lcmlog import CONTROLLER_CHANNEL, read_controller_trace, read_lcm_log
 from drake_aob.hardware.link import FaultyLink, parse_link_fault
 from drake_aob.hardware.messages import message_utime, restamped
-from drake_aob.hardware.processes import Channels, build_lockstep
+from drake_aob.hardware.processes import Channels, simulate_lockstep
 from drake_aob.hardware.realtime import HOLD_TIME, build_controller_process, run_controller
 from drake_aob.hardware.robots import robot_driver
 from drake_aob.hardware.watchdog import LinkWatchdog
@@ -59,22 +57,7 @@ def short_breathing(duration: float = 0.3, arm: str = "probe_arm"):
 
 def run_lockstep(scenario, faults=()):
     driver = robot_driver(scenario.arm.model)
-    lockstep = build_lockstep(scenario, driver, [parse_link_fault(f) for f in faults])
-    context = lockstep.create_context()
-    simulator = Simulator(lockstep.diagram, context)
-    ApplySimulatorConfig(scenario.simulator, simulator)
-
-    def carry(root_context):
-        lockstep.pump(root_context.get_time())
-        return EventStatus.Succeeded()
-
-    simulator.set_monitor(carry)
-    simulator.Initialize()
-    simulator.AdvanceTo(scenario.duration)
-    return {
-        name: (logger.FindLog(context).sample_times(), logger.FindLog(context).data())
-        for name, logger in lockstep.loggers.items()
-    }
+    return simulate_lockstep(scenario, driver, [parse_link_fault(f) for f in faults]).signals
 
 
 @pytest.mark.parametrize("arm", ["probe_arm", "iiwa14", "panda"])

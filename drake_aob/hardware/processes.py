@@ -44,7 +44,8 @@ from pydrake.manipulation import (
     PandaStatusSender,
 )
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import Context, Diagram, DiagramBuilder
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
 from pydrake.systems.primitives import (
     ConstantVectorSource,
@@ -75,6 +76,7 @@ from drake_aob.scenarios.builder import (
     add_controller_half,
     add_plant_half,
 )
+from drake_aob.scenarios.experiment import SimulationRun
 from drake_aob.scenarios.scenario import Scenario
 from drake_aob.systems.arm import add_arm
 
@@ -509,3 +511,29 @@ def build_lockstep(
             channel, lambda data, channel=channel: link.send(channel, data, clock[0])
         )
     return Lockstep(diagram, robot, controller, link, loggers, robot_bus, bus, clock)
+
+
+def simulate_lockstep(
+    scenario: Scenario, driver: RobotDriver, faults: list[LinkFault] | None = None
+) -> SimulationRun:
+    """Run :func:`build_lockstep` for ``scenario.duration`` s with the scenario's simulator
+    settings: its loggers' signals as a :class:`~drake_aob.scenarios.experiment.SimulationRun`
+    ("contact_force", "supervisor_status", "link_status")."""
+    lockstep = build_lockstep(scenario, driver, faults)
+    context = lockstep.create_context()
+    simulator = Simulator(lockstep.diagram, context)
+    ApplySimulatorConfig(scenario.simulator, simulator)
+
+    def carry(root_context: Context) -> EventStatus:
+        lockstep.pump(root_context.get_time())
+        return EventStatus.Succeeded()
+
+    simulator.set_monitor(carry)
+    simulator.Initialize()
+    begin = time.perf_counter()
+    simulator.AdvanceTo(scenario.duration)
+    signals = {}
+    for name, logger in lockstep.loggers.items():
+        log = logger.FindLog(context)
+        signals[name] = (log.sample_times(), log.data())
+    return SimulationRun(scenario, signals, time.perf_counter() - begin)

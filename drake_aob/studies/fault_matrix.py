@@ -11,6 +11,12 @@ sensor) is *detectable*; a slow bias drift and extra noise are not faults the su
 tell from the tissue, and the tissue and motion faults (a stiffer tissue, a surface jumping
 away, an arrhythmia) are detected through their effect (the force over the limit, the contact
 lost) when they have one. :data:`DETECTABLE` lists the first kind.
+
+Faults of the link (:data:`drake_aob.hardware.link.LINK_FAULT_KINDS`: dropped, frozen,
+delayed or reordered status and force messages) run on the hardware path instead: the
+controller half and the plant half over LCM in one process, stepped together
+(:func:`drake_aob.hardware.processes.simulate_lockstep`, on the 3-DOF arm's iiwa-convention
+messages), the link watchdog and the supervisor deciding. :data:`LINK_FAULTS` lists them.
 """
 
 from __future__ import annotations
@@ -24,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from drake_aob.faults import FAULT_KINDS
+from drake_aob.hardware.link import LINK_FAULT_KINDS, parse_link_fault
 from drake_aob.processes import process_pool
 from drake_aob.scenarios.controllers import apply_controller
 from drake_aob.scenarios.experiment import safety_metrics, simulate
@@ -33,6 +40,8 @@ from drake_aob.scenarios.scenario import Scenario, dump_scenario, preset, scenar
 DETECTABLE = ("spike", "dropout", "nan", "stuck")
 #: Faults that apply only to the synthetic heart (its rate is what changes).
 HEART_ONLY = ("arrhythmia",)
+#: Faults of the link, run over LCM (lockstep) rather than in the single Diagram.
+LINK_FAULTS = tuple(LINK_FAULT_KINDS)
 
 
 @dataclass(frozen=True)
@@ -71,14 +80,21 @@ def cell_scenario(
     scenario.duration = duration
     scenario.metrics_start = min(scenario.metrics_start, 0.5 * start)
     scenario.safety.enabled = True
-    scenario.faults = [] if fault == "none" else [f"{fault}:start={start:g}"]
+    scenario.faults = [] if fault in ("none", *LINK_FAULTS) else [f"{fault}:start={start:g}"]
     return scenario
 
 
 def _run(job: tuple[str, str, str, str, float]) -> Cell:
     text, experiment, controller, fault, start = job
     scenario = scenario_from_text(text)
-    run = simulate(scenario)
+    if fault in LINK_FAULTS:
+        from drake_aob.hardware.processes import simulate_lockstep
+        from drake_aob.hardware.robots import robot_driver
+
+        link_fault = parse_link_fault(f"{fault}:start={start:g}")
+        run = simulate_lockstep(scenario, robot_driver(scenario.arm.model), [link_fault])
+    else:
+        run = simulate(scenario)
     safety = safety_metrics(run)
     times, force = run.signal("contact_force")
     after = times >= start
@@ -110,8 +126,9 @@ def fault_matrix(
 ) -> list[Cell]:
     """Run every cell (the heart-only faults on the heart only), in the order given.
 
-    A fault is a kind of :data:`drake_aob.faults.FAULT_KINDS`, or "none" (the reference: the
-    same run without a fault).
+    A fault is a kind of :data:`drake_aob.faults.FAULT_KINDS` or of :data:`LINK_FAULTS` (not
+    in the default list: each runs over LCM in lockstep, several times slower), or "none"
+    (the reference: the same run without a fault).
 
     ``progress`` is called with each finished cell.
     """
