@@ -9,8 +9,8 @@ maximum true contact force after the fault, the time above the limit if any, the
 time), then one row per cell (NaN-free, the samples above the limit, when the supervisor first
 reacted and to what, when it handed back to the controller). --link runs the faults of the LCM
 link instead (drake_aob.hardware.link: each cell both halves over LCM in lockstep, the link
-watchdog on) on breathing and heart motion with the paper's AOB. --json writes the cells as
-well (refusing to overwrite a file).
+watchdog on) on breathing and heart motion with the paper's AOB, 4 s runs with the fault at
+2 s. --json writes the cells as well (refusing to overwrite a file).
 """
 
 from __future__ import annotations
@@ -49,7 +49,9 @@ def main() -> None:
         options = {"experiments": ("breathing",), "controllers": ("aob",), "start": 1.0}
         options |= {"faults": ("none", "spike", "nan"), "duration": 2.0}
     elif arguments.link:
+        # 4 s runs, the fault at 2 s: a lockstep run costs several times a simulate run.
         options = {"controllers": ("aob",), "faults": ("none", *LINK_FAULTS)}
+        options |= {"start": 2.0, "duration": 4.0}
     else:
         options = {}
     cells = fault_matrix(workers=arguments.workers, progress=report, **options)
