@@ -1,6 +1,6 @@
 """The fault matrix: every fault on breathing and heart motion, the paper's and the periodic AOB.
 
-    python examples/fault_matrix.py [--workers 2] [--json FILE] [--quick | --link]
+    python examples/fault_matrix.py [--workers 2] [--json FILE] [--quick] [--link]
 
 Each cell is a 10 s run of the experiment's preset with the safety supervisor on (force limit
 5 N) and one fault at t = 6 s at its default parameters (drake_aob.faults), beside the same run
@@ -10,7 +10,8 @@ time), then one row per cell (NaN-free, the samples above the limit, when the su
 reacted and to what, when it handed back to the controller). --link runs the faults of the LCM
 link instead (drake_aob.hardware.link: each cell both halves over LCM in lockstep, the link
 watchdog on) on breathing and heart motion with the paper's AOB, 4 s runs with the fault at
-2 s. --json writes the cells as well (refusing to overwrite a file).
+2 s (with --quick: breathing only, 2 s runs with the fault at 1 s). --json writes the cells
+as well (refusing to overwrite a file).
 """
 
 from __future__ import annotations
@@ -33,11 +34,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--json", type=Path, metavar="FILE")
-    modes = parser.add_mutually_exclusive_group()
-    modes.add_argument(
+    parser.add_argument(
         "--quick", action="store_true", help="a smoke run: three faults on breathing, 2 s runs"
     )
-    modes.add_argument("--link", action="store_true", help="the faults of the LCM link")
+    parser.add_argument("--link", action="store_true", help="the faults of the LCM link")
     arguments = parser.parse_args()
     if arguments.json is not None and arguments.json.exists():
         parser.error(f"--json {arguments.json} exists; choose another file")
@@ -45,13 +45,15 @@ def main() -> None:
     def report(cell) -> None:
         print(f"  {cell.experiment} {cell.controller} {cell.fault}", file=sys.stderr)
 
-    if arguments.quick:
-        options = {"experiments": ("breathing",), "controllers": ("aob",), "start": 1.0}
-        options |= {"faults": ("none", "spike", "nan"), "duration": 2.0}
-    elif arguments.link:
+    if arguments.link:
         # 4 s runs, the fault at 2 s: a lockstep run costs several times a simulate run.
         options = {"controllers": ("aob",), "faults": ("none", *LINK_FAULTS)}
         options |= {"start": 2.0, "duration": 4.0}
+        if arguments.quick:
+            options |= {"experiments": ("breathing",), "start": 1.0, "duration": 2.0}
+    elif arguments.quick:
+        options = {"experiments": ("breathing",), "controllers": ("aob",), "start": 1.0}
+        options |= {"faults": ("none", "spike", "nan"), "duration": 2.0}
     else:
         options = {}
     cells = fault_matrix(workers=arguments.workers, progress=report, **options)

@@ -1,16 +1,21 @@
 """The two processes in real time: the paced 1 ms loop, the start-up and shutdown sequence of
 ``drake-aob run`` and the stand-in's loop of ``drake-aob sim-robot``, and their timing reports.
 
-Each cycle waits for its deadline on the wall clock (``time.sleep``: no busy waiting on a
-shared machine), then advances the process's Diagram by one period: its
-``LcmInterfaceSystem`` polls the bus, the control sample computes and the messages leave. A
-cycle that starts more than :data:`MISSED_GAP` after the one before is a missed period.
+The stand-in's cycle waits for its deadline on the wall clock (``time.sleep``: no busy waiting
+on a shared machine), as a robot's clock paces its driver. The controller's cycle starts as
+soon as the period's status and force messages are in (it blocks on the bus, not on a timer:
+the robot paces the loop, and a status does not wait up to a period for the next poll), or
+:data:`MISSED_GAP` after the cycle before if they are not. Each cycle advances the process's
+Diagram by one period: its ``LcmInterfaceSystem`` picks up the messages, the control sample
+computes and the command leaves. A cycle that starts more than :data:`MISSED_GAP` after the one
+before is a missed period.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -136,6 +141,18 @@ class PacedLoop:
         if remaining > 0.0:
             time.sleep(remaining)
 
+    def wait_for(self, lcm: DrakeLcm, arrived: Callable[[], bool]) -> None:
+        """Handle the bus until ``arrived()`` (the period's messages are in), at most until
+        :data:`MISSED_GAP` after the last cycle's start (a silent link still gets its cycle:
+        the watchdog must see it)."""
+        self.count += 1
+        last = self._last if self._last is not None else time.perf_counter()
+        while not arrived():
+            remaining = last + MISSED_GAP - time.perf_counter()
+            if remaining <= 0.0:
+                return
+            lcm.HandleSubscriptions(max(1, math.ceil(remaining * 1e3)))
+
     def timed(self, step: Callable[[], None]) -> None:
         """Run one cycle's work, timing it."""
         begin = time.perf_counter()
@@ -252,10 +269,12 @@ def run_controller(
     T = process.scenario.sample_period
     report = TimingReport()
     latest: dict[str, bytes] = {}
+    arrivals: Counter[str] = Counter()  # messages received, by channel
     writer = LcmLogWriter(log) if log is not None else None
 
     def keep(channel: str, data: bytes) -> None:
         latest[channel] = data
+        arrivals[channel] += 1
         if writer is not None:
             writer.write(channel, data)
 
@@ -277,7 +296,7 @@ def run_controller(
             status = decode_status(driver, latest[channels.status])
             lcm.Publish(channels.command, hold_command(driver, status))
         report.extra["interrupted"] = _control(
-            process, duration, retract_time, report, status, writer
+            process, duration, retract_time, report, status, arrivals, writer
         )
         lcm.Publish(
             channels.command, hold_command(driver, decode_status(driver, latest[channels.status]))
@@ -321,7 +340,7 @@ def _trace(ports: list[tuple[Any, Any, int] | None], desired: float) -> list[flo
     return [force, desired, control, active, height, mode]
 
 
-def _control(process, duration, retract_time, report, status, writer=None) -> bool:
+def _control(process, duration, retract_time, report, status, arrivals, writer=None) -> bool:
     side, scenario = process.side, process.scenario
     T = scenario.sample_period
     simulator = process.simulator
@@ -347,9 +366,16 @@ def _control(process, duration, retract_time, report, status, writer=None) -> bo
     loop = PacedLoop(T, report)
     interrupted, stop_at = False, None
     k = 0
+    streams = (process.channels.status, process.channels.force)
+    seen = {channel: arrivals[channel] for channel in streams}
+
+    def arrived() -> bool:
+        return all(arrivals[channel] > seen[channel] for channel in streams)
+
     while True:
         try:
-            loop.wait()
+            loop.wait_for(process.lcm, arrived)
+            seen.update({channel: arrivals[channel] for channel in streams})
             k += 1
             loop.timed(lambda k=k: _step(simulator, side, k * T))
         except KeyboardInterrupt as error:
