@@ -382,8 +382,12 @@ def test_sim_robot_exits_143_on_sigterm():
             time.sleep(0.05)
         time.sleep(1.0)
         robot.terminate()
-        _, err = robot.communicate(timeout=60)
+        out, err = robot.communicate(timeout=60)
     finally:
         robot.kill()
     assert robot.returncode == 143, err
-    assert err.count("\n") == 1 and "interrupted" in err
+    assert "Traceback" not in err
+    if out:  # stopped in its loop: the report, marked interrupted
+        assert json.loads(out)["interrupted"] is True
+    else:  # stopped while building: one line
+        assert err.count("\n") == 1 and "interrupted" in err
