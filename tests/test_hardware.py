@@ -28,15 +28,13 @@ from drake import (
     lcmt_panda_status,
 )
 from pydrake.lcm import DrakeLcm
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import EventStatus
 
 from drake_aob.design.safety import HOLD, MODES
 from drake_aob.errors import InvalidParameterError
-from drake_aob.hardware.lcmlog import read_lcm_log
+from drake_aob.hardware.lcmlog import CONTROLLER_CHANNEL, read_controller_trace, read_lcm_log
 from drake_aob.hardware.link import FaultyLink, parse_link_fault
 from drake_aob.hardware.messages import message_utime, restamped
-from drake_aob.hardware.processes import Channels, build_lockstep
+from drake_aob.hardware.processes import Channels, simulate_lockstep
 from drake_aob.hardware.realtime import HOLD_TIME, build_controller_process, run_controller
 from drake_aob.hardware.robots import robot_driver
 from drake_aob.hardware.watchdog import LinkWatchdog
@@ -59,22 +57,7 @@ def short_breathing(duration: float = 0.3, arm: str = "probe_arm"):
 
 def run_lockstep(scenario, faults=()):
     driver = robot_driver(scenario.arm.model)
-    lockstep = build_lockstep(scenario, driver, [parse_link_fault(f) for f in faults])
-    context = lockstep.create_context()
-    simulator = Simulator(lockstep.diagram, context)
-    ApplySimulatorConfig(scenario.simulator, simulator)
-
-    def carry(root_context):
-        lockstep.pump(root_context.get_time())
-        return EventStatus.Succeeded()
-
-    simulator.set_monitor(carry)
-    simulator.Initialize()
-    simulator.AdvanceTo(scenario.duration)
-    return {
-        name: (logger.FindLog(context).sample_times(), logger.FindLog(context).data())
-        for name, logger in lockstep.loggers.items()
-    }
+    return simulate_lockstep(scenario, driver, [parse_link_fault(f) for f in faults]).signals
 
 
 @pytest.mark.parametrize("arm", ["probe_arm", "iiwa14", "panda"])
@@ -258,7 +241,12 @@ def test_startup_holds_then_approaches_then_retracts(tmp_path):
     assert report["compensation_ratio"] is None and report["max_force_N"] == 0.0
     assert report["statuses_answered"] > 0.5 * report["cycles"]
     channels = {channel for _, channel, _ in read_lcm_log(log)}
-    assert channels == {"IIWA_STATUS", "IIWA_COMMAND", "FORCE_TORQUE"}
+    assert channels == {"IIWA_STATUS", "IIWA_COMMAND", "FORCE_TORQUE", CONTROLLER_CHANNEL}
+    # The controller's own signals, one sample a cycle: off the tissue it reapproaches.
+    _, trace = read_controller_trace(log)
+    assert trace["measured_force"].size == report["cycles"]
+    assert MODES[int(trace["supervisor_mode"][0])] == "reapproach"
+    assert np.all(trace["desired_force"] == scenario.controller.desired_force)
 
 
 def test_run_without_status_is_one_line_and_exit_2(run_cli):
@@ -394,8 +382,12 @@ def test_sim_robot_exits_143_on_sigterm():
             time.sleep(0.05)
         time.sleep(1.0)
         robot.terminate()
-        _, err = robot.communicate(timeout=60)
+        out, err = robot.communicate(timeout=60)
     finally:
         robot.kill()
     assert robot.returncode == 143, err
-    assert err.count("\n") == 1 and "interrupted" in err
+    assert "Traceback" not in err
+    if out:  # stopped in its loop: the report, marked interrupted
+        assert json.loads(out)["interrupted"] is True
+    else:  # stopped while building: one line
+        assert err.count("\n") == 1 and "interrupted" in err

@@ -44,7 +44,8 @@ from pydrake.manipulation import (
     PandaStatusSender,
 )
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import Context, Diagram, DiagramBuilder
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
 from pydrake.systems.primitives import (
     ConstantVectorSource,
@@ -75,6 +76,7 @@ from drake_aob.scenarios.builder import (
     add_controller_half,
     add_plant_half,
 )
+from drake_aob.scenarios.experiment import SimulationRun
 from drake_aob.scenarios.scenario import Scenario
 from drake_aob.systems.arm import add_arm
 
@@ -111,8 +113,8 @@ class ControllerSide:
         controller: the controller half.
         arm_model: the plant its law computes with.
         systems: the LCM-side systems by key ("status_receiver", "status_time" (its
-            ``time_measured`` port: the status's stamp), "force_receiver", "watchdog",
-            "shutdown", "command_publisher").
+            ``time_measured`` port: the status's stamp), "tool_tip_kinematics",
+            "force_receiver", "watchdog", "shutdown", "command_publisher").
     """
 
     controller: ControllerHalf
@@ -170,7 +172,7 @@ def add_controller_side(
     arm_state = add("arm_state", Multiplexer([n, n]))
     connect(status.position, arm_state.get_input_port(0))
     connect(status.velocity, arm_state.get_input_port(1))
-    tool = add("tool_tip_kinematics", ToolTipKinematics(arm_model))
+    systems["tool_tip_kinematics"] = tool = add("tool_tip_kinematics", ToolTipKinematics(arm_model))
     connect(arm_state.get_output_port(), tool.get_input_port())
     force_subscriber = add(
         "force_subscriber", LcmSubscriberSystem(channels.force, ForceTorqueSerializer(), lcm)
@@ -509,3 +511,29 @@ def build_lockstep(
             channel, lambda data, channel=channel: link.send(channel, data, clock[0])
         )
     return Lockstep(diagram, robot, controller, link, loggers, robot_bus, bus, clock)
+
+
+def simulate_lockstep(
+    scenario: Scenario, driver: RobotDriver, faults: list[LinkFault] | None = None
+) -> SimulationRun:
+    """Run :func:`build_lockstep` for ``scenario.duration`` s with the scenario's simulator
+    settings: its loggers' signals as a :class:`~drake_aob.scenarios.experiment.SimulationRun`
+    ("contact_force", "supervisor_status", "link_status")."""
+    lockstep = build_lockstep(scenario, driver, faults)
+    context = lockstep.create_context()
+    simulator = Simulator(lockstep.diagram, context)
+    ApplySimulatorConfig(scenario.simulator, simulator)
+
+    def carry(root_context: Context) -> EventStatus:
+        lockstep.pump(root_context.get_time())
+        return EventStatus.Succeeded()
+
+    simulator.set_monitor(carry)
+    simulator.Initialize()
+    begin = time.perf_counter()
+    simulator.AdvanceTo(scenario.duration)
+    signals = {}
+    for name, logger in lockstep.loggers.items():
+        log = logger.FindLog(context)
+        signals[name] = (log.sample_times(), log.data())
+    return SimulationRun(scenario, signals, time.perf_counter() - begin)
