@@ -3,10 +3,12 @@
     python benchmarks/bench_periodic.py [--duration 10] [--repeats 3]
 
 Runs the heart preset (synthetic heart, ECG rates for the periodic designs) with the paper's AOB,
-the periodic AOB (known rates, the ECG's RSA tracker moving the rates every sample) and the new
-design (``aob_feedforward``), interleaved so that each repeat sees the same machine load, and
-prints each one's CPU time per simulated second (median over the repeats) and its ratio to the
-paper's AOB in the same repeat (issue 9's target: the periodic AOB at most 1.5x the paper's),
+the periodic AOB (known rates, the ECG's RSA tracker moving the rates every sample; blind; and
+tracked rates) and the new design (``aob_feedforward``, known and tracked rates), interleaved so
+that each repeat sees the same machine load, and prints each one's CPU time per simulated second
+(median over the repeats) and its ratio to the paper's AOB in the same repeat (issue 9's target:
+the periodic AOB at most 1.5x the paper's), the rate tracker's cost as the ratio of each
+controller with tracked rates to the same controller with the ECG's in the same repeat,
 then the simulation's CPU time per 1 ms tick (``AdvanceTo`` only, without the build) against
 the arm alone under the same integrator (the heart preset's RK3), timed in the same repeat
 (issue 12's target: the periodic AOB at most 10x the arm).
@@ -29,7 +31,14 @@ CONTROLLERS = (
     ("aob", "aob", None),
     ("aob_periodic", "aob_periodic", "known"),
     ("aob_periodic blind", "aob_periodic", "estimated"),
+    ("aob_periodic tracked", "aob_periodic", "tracked"),
     ("aob_feedforward", "aob_feedforward", "known"),
+    ("aob_feedforward tracked", "aob_feedforward", "tracked"),
+)
+#: (tracked rates, the same controller with the ECG's): the rate tracker's cost as a ratio.
+TRACKED_AGAINST = (
+    ("aob_periodic tracked", "aob_periodic"),
+    ("aob_feedforward tracked", "aob_feedforward"),
 )
 
 
@@ -73,6 +82,15 @@ def main() -> None:
             f"  {label:<20} {1e3 * statistics.median(costs[label]):7.1f} ms CPU per simulated s "
             f"(us per 1 ms tick), x{statistics.median(ratios[label]):.2f} the paper's AOB "
             f"(range {min(ratios[label]):.2f}-{max(ratios[label]):.2f})"
+        )
+    for tracked, known in TRACKED_AGAINST:
+        # Each repeat's own pair: the same machine load on both.
+        pairs = [a / b for a, b in zip(costs[tracked], costs[known], strict=True)]
+        print(
+            f"  {tracked:<24} x{statistics.median(pairs):.3f} {known} with the ECG's rates "
+            f"(range {min(pairs):.3f}-{max(pairs):.3f}), "
+            f"{1e3 * (statistics.median(costs[tracked]) - statistics.median(costs[known])):+.1f}"
+            " us per tick"
         )
     print(f"  arm alone ({integrator}) {statistics.median(arm):.1f} us per tick; per tick:")
     for label in ticks:

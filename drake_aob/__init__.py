@@ -20,8 +20,9 @@ The public API, importable from ``drake_aob`` (each name also lives in the modul
   :func:`solve_tool_tip_position`;
 * design (no Drake): :class:`ContactPlant`, :class:`Covariances`,
   :func:`poles_from_specification`, :func:`design_active_observer`, :func:`design_periodic_aob`,
-  :func:`design_motion_feedforward`, :func:`build_force_controller`, :func:`stability_margins`,
-  :func:`design_margins`, :func:`mismatch_sweep`, :class:`SafetyLimits`;
+  :func:`design_motion_feedforward`, :class:`RateTracker`, :func:`build_force_controller`,
+  :func:`stability_margins`, :func:`design_margins`, :func:`mismatch_sweep`,
+  :class:`SafetyLimits`;
 * tissue (no Drake): the models of Table 1 and :func:`identify`, :func:`identify_all`;
 * surface motions (no Drake): :class:`StaticSurface`, :class:`Breathing`,
   :class:`HeartMotion`, :class:`RealisticHeartMotion`, :class:`RecordedMotion`;
@@ -65,6 +66,7 @@ PUBLIC_NAMES: dict[str, str] = {
     "TrueHeartRate": "drake_aob.systems.rates",
     "RecordedRate": "drake_aob.systems.rates",
     "RateEstimatorSystem": "drake_aob.systems.rates",
+    "RateTrackerSystem": "drake_aob.systems.rates",
     "add_probe_arm": "drake_aob.systems.arm",
     "solve_tool_tip_position": "drake_aob.systems.arm",
     # Design (no Drake).
@@ -74,6 +76,7 @@ PUBLIC_NAMES: dict[str, str] = {
     "design_active_observer": "drake_aob.design.active_observer",
     "design_periodic_aob": "drake_aob.design.periodic",
     "design_motion_feedforward": "drake_aob.design.motion_feedforward",
+    "RateTracker": "drake_aob.design.rate_tracking",
     "build_force_controller": "drake_aob.design.controllers",
     "stability_margins": "drake_aob.design.loop_transfer",
     "design_margins": "drake_aob.design.loop_transfer",

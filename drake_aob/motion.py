@@ -785,6 +785,13 @@ class RealisticHeartMotion(SurfaceMotion):
         """R-peak times (the beat onsets), s."""
         return self._beats
 
+    def heart_rate_at(self, time: Any) -> Any:
+        """Instantaneous heart rate, Hz: the derivative of the beat phase (the monotone
+        interpolation of the onsets that shapes the beats), at ``time`` (s, within the
+        generated duration)."""
+        phase = PchipInterpolator(self._beats, np.arange(self._beats.size, dtype=float))
+        return phase.derivative()(time)
+
     def rhythm(self) -> Rhythm:
         period = self._playback.duration
         peaks = self._beats[(self._beats > 0.0) & (self._beats < period)]

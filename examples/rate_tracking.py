@@ -1,6 +1,6 @@
 """The rate tracker on every test bed: lock time, rate error after lock, false heartbeats.
 
-    python examples/rate_tracking.py [--duration 60] [--noise-mm 0.05]
+    python examples/rate_tracking.py [--duration 60] [--noise-mm 0.05] [--loop]
 
 Feeds :class:`drake_aob.design.rate_tracking.RateTracker` the surface displacement of each test
 bed (``drake_aob/studies/testbeds.py``: the realistic generator at seeds 0-2, the in-vivo and the
@@ -14,6 +14,12 @@ generator's beat phase is a monotone interpolation of its beat times: its deriva
 synthetic heart's rate); the recordings have no ECG, so their reference is the constant spectral
 peak of the whole record (in vivo 1.248 Hz, phantom 2.234 Hz), and their errors include their
 real beat-to-beat variation. Lock: the first sample with a rate reported.
+
+--loop then runs the tracker where the controller runs it, in the Drake loop (``rates:
+tracked``: the periodic AOB reads the rates from the feed-forward's surface estimate), on breathing
+with no heartbeat (the breathing preset, 25 s, ``aob_periodic``), beside the blind estimator
+(``rates: estimated``) on the same run: how often each reports a heartbeat that is not there.
+The loop's figures on the heart test beds are ``python examples/recorded_heart.py``'s.
 """
 
 from __future__ import annotations
@@ -22,7 +28,6 @@ import argparse
 import time
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
 
 from drake_aob.design.rate_tracking import RateTracker
 from drake_aob.motion import Breathing, HeartMotion, RealisticHeartMotion, read_motion_csv
@@ -63,6 +68,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=60.0, help="s of motion (default 60)")
     parser.add_argument("--noise-mm", type=float, default=0.05, help="white noise, mm")
+    parser.add_argument(
+        "--loop", action="store_true", help="then breathing alone in the Drake loop (minutes)"
+    )
     arguments = parser.parse_args()
     duration, noise = arguments.duration, 1e-3 * arguments.noise_mm
 
@@ -72,8 +80,7 @@ def main() -> None:
     beds = []
     for seed in (0, 1, 2):
         motion = RealisticHeartMotion(seed=seed, duration=duration + 2.0)
-        phase = PchipInterpolator(motion.beat_times, np.arange(motion.beat_times.size, dtype=float))
-        beds.append((f"realistic-{seed}", motion, phase.derivative(), constant(0.25)))
+        beds.append((f"realistic-{seed}", motion, motion.heart_rate_at, constant(0.25)))
     beds += [
         (
             "invivo",
@@ -108,6 +115,38 @@ def main() -> None:
         false = np.isfinite(heart).mean()
         print(f"{name:<24} heartbeat reported on {false:.1%} of samples")
     print(f"cost: {1e3 * cpu_total / updates:.1f} ms CPU per update (every 0.2 s)")
+    if arguments.loop:
+        in_the_loop()
+
+
+def in_the_loop(duration: float = 25.0) -> None:
+    """Breathing alone in the Drake loop: the heartbeat the tracked and blind rates report."""
+    from drake_aob.scenarios.experiment import simulate
+    from drake_aob.scenarios.scenario import preset
+
+    print(f"in the Drake loop: breathing preset, aob_periodic, {duration:g} s")
+    for rates in ("tracked", "estimated"):
+        scenario = preset("breathing")
+        scenario.controller.kind = "aob_periodic"
+        scenario.controller.periodic.rates = rates
+        scenario.duration, scenario.metrics_start = duration, 0.0
+        run = simulate(scenario)
+        times, heart = run.signal("heart_rate")
+        if rates == "tracked":
+            _, locked = run.signal("rhythms_locked", 1)
+            print(f"  tracked: heartbeat reported on {locked.mean():.1%} of samples")
+        else:
+            # The blind estimator has no "no heartbeat": it holds its prior or moves it.
+            moved = heart != heart[0]
+            if not moved.any():
+                print(f"  blind: heart rate held at its {heart[0]:g} Hz prior")
+                continue
+            first = np.argmax(moved)
+            print(
+                f"  blind: heart rate moved from its {heart[0]:g} Hz prior at "
+                f"{times[first]:.1f} s, then {heart[first:].min():.2f}-"
+                f"{heart[first:].max():.2f} Hz"
+            )
 
 
 if __name__ == "__main__":

@@ -1,16 +1,24 @@
 """Heart motion that nobody here made: every controller on every test bed, and the tuning search.
 
     python examples/recorded_heart.py [--plots DIR] [--overwrite] [--workers 2] [--quick]
+        [--testbeds NAME,...] [--rates MODE,...]
     python examples/recorded_heart.py --tune [--plots DIR] [--overwrite] [--quick]
 
-The first form runs, in Drake, the paper's AOB, the periodic AOB (known and blind rates) and the
-new design (the periodic AOB re-tuned for recorded motion with the surface-motion feed-forward,
-``--controller aob_feedforward``; known and blind rates) on the test beds: the synthetic heart,
-the realistic generator at three seeds, the in-vivo recording and the phantom recording at its
-own rate and slowed to a 1.2 Hz heartbeat (``drake_aob/studies/testbeds.py``). 25 s each, errors
-after 10 s (and over 1-10 s, while blind rates and oscillator phases are still converging),
-sensor noise 0.02 N, seed 0; margins of each whole loop at the test bed's rates, on the nominal
-tissue and with beta doubled. --plots writes the force errors on the in-vivo recording.
+The first form runs, in Drake, the paper's AOB, the periodic AOB (known, tracked and blind rates)
+and the new design (the periodic AOB re-tuned for recorded motion with the surface-motion
+feed-forward, ``--controller aob_feedforward``; known, tracked and blind rates) on the test beds:
+the synthetic heart, the realistic generator at three seeds, the in-vivo recording and the
+phantom recording at its own rate and slowed to a 1.2 Hz heartbeat
+(``drake_aob/studies/testbeds.py``). 25 s each, errors after 10 s (and over 1-10 s, while rates
+and oscillator phases are still being acquired), sensor noise 0.02 N, seed 0; margins of each
+whole loop at the test bed's rates, on the nominal tissue and with beta doubled. Then the rates
+each tracked and blind run read, against the test bed's heart rate (the realistic generator's
+and the synthetic heart's instantaneous rate; for the recordings, which have no ECG, the
+spectral peak of the whole record, so their errors include their own beat-to-beat variation):
+the tracker's heart lock time (the first logged sample with the heart locked) and its error
+after the lock, the blind estimator's error after 10 s (it has no lock), as median / p95 / max.
+--testbeds and --rates run a part (the paper's AOB runs only without --rates). --plots writes
+the force errors on the in-vivo recording.
 
 --tune repeats the design search behind the new design on the design-time simulation: the
 paper's and the periodic AOB over rise time and covariances, each without and with the
@@ -26,15 +34,18 @@ import math
 import time
 from pathlib import Path
 
+import numpy as np
+
 from drake_aob.plots.design import plot_pareto_front
 from drake_aob.plots.experiments import plot_force_errors
+from drake_aob.scenarios.builder import surface_motion
 from drake_aob.studies.design_search import (
     best_meeting_constraint,
     default_grid,
     pareto_front,
     search,
 )
-from drake_aob.studies.drake_runs import run_testbeds
+from drake_aob.studies.drake_runs import DEFAULT_ROWS, run_testbeds, testbed_scenario
 from drake_aob.studies.testbeds import default_testbeds
 
 #: The run windows of --quick (seconds).
@@ -51,12 +62,67 @@ def _margin(entry: dict) -> str:
 FIGURES = {"table": "recorded_heart_invivo.png", "tune": "pareto_recorded_heart.png"}
 
 
-def drake_table(workers: int, path: Path | None, quick: bool) -> None:
+def _errors(relative: np.ndarray) -> str:
+    return (
+        f"{100 * np.median(relative):5.2f} / {100 * np.percentile(relative, 95):5.2f} / "
+        f"{100 * np.max(relative):5.1f} %"
+    )
+
+
+def rate_figures(results: list[dict], beds: list, metrics_start: float) -> None:
+    """The heart rates the tracked and blind runs read, against each test bed's."""
+    print(
+        "\nheart rate read, error against the test bed's (median / p95 / max): tracked after "
+        f"its lock, blind after {metrics_start:g} s"
+    )
+    for bed in beds:
+        played = surface_motion(testbed_scenario(bed, None))
+        for r in results:
+            if r["testbed"] != bed.name or r.get("rates") not in ("tracked", "estimated"):
+                continue
+            times, heart = r["rate_signals"]["heart_rate"]
+            heart = heart[0]
+            truth = (
+                played.heart_rate_at(times)
+                if hasattr(played, "heart_rate_at")
+                else np.full(times.size, bed.rates["heart"])
+            )
+            relative = np.abs(heart / truth - 1.0)
+            if r["rates"] == "tracked":
+                locked = r["rate_signals"]["rhythms_locked"][1][1] == 1.0
+                if not locked.any():
+                    print(f"  {bed.name:<14} {r['label']:<32} heart never locked")
+                    continue
+                lock = times[np.argmax(locked)]
+                kept = locked & (times >= lock)
+                print(
+                    f"  {bed.name:<14} {r['label']:<32} lock {lock:4.1f} s, locked "
+                    f"{locked[times >= lock].mean():4.0%} after, {_errors(relative[kept])}"
+                )
+            else:
+                print(
+                    f"  {bed.name:<14} {r['label']:<32} after {metrics_start:g} s "
+                    f"{_errors(relative[times >= metrics_start])}, range "
+                    f"{heart[times >= metrics_start].min():.3f}-"
+                    f"{heart[times >= metrics_start].max():.3f} Hz"
+                )
+
+
+def drake_table(
+    workers: int,
+    path: Path | None,
+    quick: bool,
+    names: list[str] | None = None,
+    rates: list[str] | None = None,
+) -> None:
     beds = default_testbeds()[-1:] if quick else default_testbeds()
+    if names:
+        beds = [bed for bed in default_testbeds() if bed.name in names]
+    rows = [row for row in DEFAULT_ROWS if rates is None or row.rates in rates]
     options = QUICK_WINDOW | {"acquisition_start": 0.5} if quick else {}
     print(f"simulating the controllers on {len(beds)} test beds in Drake...", flush=True)
     start = time.perf_counter()
-    results = run_testbeds(beds, workers=workers, keep_signals=path is not None, **options)
+    results = run_testbeds(beds, rows, workers=workers, keep_signals=path is not None, **options)
     elapsed = time.perf_counter() - start
     print(
         "compensation (%): p2p / RMS after 10 s | p2p over 1-10 s | PM (deg)/GM nominal | beta x2"
@@ -73,6 +139,7 @@ def drake_table(workers: int, path: Path | None, quick: bool) -> None:
                 f"{100 * r['acquisition_compensation_ratio']:6.1f} | "
                 f"{_margin(margins['nominal']):>10} | {_margin(margins['beta_x2']):>10}"
             )
+    rate_figures(results, beds, options.get("metrics_start", 10.0))
     print(f"({len(results)} runs in {elapsed:.0f} s on {workers} workers)")
     if path is not None:
         wanted = ("uncontrolled", "paper's AOB", "periodic AOB, known rates")
@@ -81,7 +148,7 @@ def drake_table(workers: int, path: Path | None, quick: bool) -> None:
             for r in results
             if r["testbed"] == "invivo"
             and (r["label"] in wanted or r["label"].startswith("new"))
-            and "blind" not in r["label"]
+            and r.get("rates") in (None, "known")
         }
         plot_force_errors(
             signals,
@@ -149,7 +216,25 @@ def main() -> None:
     parser.add_argument(
         "--quick", action="store_true", help="a smoke run: one test bed, 2 s runs, few designs"
     )
+    names = [bed.name for bed in default_testbeds()]
+    parser.add_argument(
+        "--testbeds",
+        type=lambda text: text.split(","),
+        metavar="NAME,...",
+        help=f"only these test beds (of {', '.join(names)})",
+    )
+    parser.add_argument(
+        "--rates",
+        type=lambda text: text.split(","),
+        metavar="MODE,...",
+        help="only the periodic rows with these rates (known, tracked, estimated)",
+    )
     arguments = parser.parse_args()
+    unknown = set(arguments.testbeds or ()) - set(names)
+    if unknown:
+        parser.error(f"--testbeds: unknown {', '.join(sorted(unknown))}; give some of {names}")
+    if set(arguments.rates or ()) - {"known", "tracked", "estimated"}:
+        parser.error("--rates: give some of known, tracked, estimated")
     path = None
     if arguments.plots is not None:
         # Checked before the work (minutes), not after it.
@@ -161,7 +246,7 @@ def main() -> None:
     if arguments.tune:
         tune(path, arguments.quick)
     else:
-        drake_table(arguments.workers, path, arguments.quick)
+        drake_table(arguments.workers, path, arguments.quick, arguments.testbeds, arguments.rates)
 
 
 if __name__ == "__main__":

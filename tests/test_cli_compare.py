@@ -103,16 +103,16 @@ def test_the_heart_window_is_the_readme_tables_and_the_flags_move_it():
 def test_rates_reach_the_periodic_controllers_and_the_rate_error_names_a_compare_flag(run_cli):
     from drake_aob.scenarios.controllers import apply_controller
 
-    scenario = parse("heart", "--motion-file", PHANTOM, "--rates", "estimated")
+    scenario = parse("heart", "--motion-file", PHANTOM, "--rates", "tracked")
     for name in ("aob_periodic", "aob_feedforward"):
-        assert apply_controller(scenario, name).controller.periodic.rates == "estimated"
+        assert apply_controller(scenario, name).controller.periodic.rates == "tracked"
     code, out, err = run_cli(
         "compare", "heart", "--motion-file", PHANTOM, "--controllers", "aob_periodic"
     )
     assert code == 2 and out == "" and err.count("\n") == 1
     # Every flag the message suggests is one compare accepts.
-    assert "--rates estimated" in err and "--heart-rate HZ" in err
-    parse("heart", "--motion-file", PHANTOM, "--rates", "estimated", "--heart-rate", "2.2")
+    assert "--rates tracked" in err and "--heart-rate HZ" in err
+    parse("heart", "--motion-file", PHANTOM, "--rates", "tracked", "--heart-rate", "2.2")
 
 
 def test_a_recorded_breath_keeps_the_breathing_tuning():

@@ -215,7 +215,7 @@ def test_known_rates_on_a_recording_without_rhythm_is_an_error_naming_columns_an
         "r_peak",
         "ventilation_phase",
         "--heart-rate",
-        "--rates estimated",
+        "--rates tracked",
     ):
         assert option in err
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
 
@@ -207,6 +208,16 @@ def test_realistic_heart_statistics_match_its_parameters():
     displacement, rate = motion.sample(np.arange(5.0, 19.0, 1e-3))
     assert 2.5e-3 < np.ptp(displacement) < 3.8e-3
     assert np.max(np.abs(rate)) < 0.05  # no jump anywhere: the beat phase is C1
+
+
+def test_realistic_heart_rate_at_integrates_to_the_beats():
+    # The instantaneous rate is the reference of the rate trackers' errors: its integral over
+    # each RR interval must be one beat, and its mean over the interval 1 / RR.
+    motion = RealisticHeartMotion(seed=2, duration=30.0)
+    beats = motion.beat_times[(motion.beat_times > 1.0) & (motion.beat_times < 29.0)]
+    for start, stop in itertools.pairwise(beats):
+        samples = np.linspace(start, stop, 201)
+        assert np.trapezoid(motion.heart_rate_at(samples), samples) == pytest.approx(1.0, rel=1e-3)
 
 
 def test_realistic_heart_is_deterministic_per_seed_and_differs_between_seeds():

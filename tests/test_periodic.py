@@ -247,3 +247,30 @@ def test_recorded_motion_runs_through_the_periodic_aob():
     assert 0.5 < metrics["compensation_ratio"] < 1.0
     _, heart = run.signal("heart_rate")
     assert heart[-1] == pytest.approx(1.25, rel=0.06)
+
+
+def test_tracked_rates_reach_the_recordings_heart_rate_in_the_loop():
+    # The phantom beats at 2.234 Hz (its spectral peak); the blind estimator drops to the
+    # 1.114 Hz subharmonic on it at times.
+    scenario = periodic_heart(
+        "tracked", kind="recorded", file="examples/data/heart_phantom_poi.csv"
+    )
+    scenario.metrics_start, scenario.duration = 0.0, 8.0
+    run = simulate(scenario)
+    times, heart = run.signal("heart_rate")
+    _, heart_locked = run.signal("rhythms_locked", 1)
+    assert np.all(heart[times < 7.0] == 1.0)  # the prior, until a heart window has filled
+    after = times > 7.6
+    assert after.any() and np.all(heart_locked[after] == 1.0)
+    assert np.all(np.abs(heart[after] / 2.234 - 1.0) < 0.01)
+
+
+def test_tracked_rates_report_no_heartbeat_on_breathing_in_the_loop():
+    scenario = preset("breathing")
+    scenario.controller.kind = "aob_periodic"
+    scenario.controller.periodic.rates = "tracked"
+    scenario.metrics_start, scenario.duration = 0.0, 8.0
+    run = simulate(scenario)
+    _, heart_locked = run.signal("rhythms_locked", 1)
+    _, heart = run.signal("heart_rate")
+    assert np.all(heart_locked == 0.0) and np.all(heart == 1.0)

@@ -86,7 +86,7 @@ def built_systems() -> dict[str, list]:
         scenarios.append(scenario)
     for controller in ("aob_periodic", "aob_feedforward", "pi", "impedance"):
         scenarios.append(apply_controller(preset("heart"), controller))
-    for rates in ("estimated", "true"):
+    for rates in ("tracked", "estimated", "true"):
         scenario = apply_controller(preset("heart"), "aob_periodic")
         scenario.controller.periodic.rates = rates
         scenarios.append(scenario)

@@ -115,3 +115,27 @@ def test_nothing_is_reported_before_the_windows_fill():
     for value in beat(1.2, (1.0,), seconds=5.0):
         tracker.add(value)
     assert math.isnan(tracker.heart_rate) and math.isnan(tracker.respiration_rate)
+
+
+def test_a_tracker_continued_from_its_state_vector_reports_what_it_would_have():
+    # A Drake system keeps the tracker as a flat vector between samples: packing and unpacking
+    # at every sample must not change a single report (the respiration update's phase included).
+    times = np.arange(0.0, 9.0, 1.0 / RATE)
+    height, _ = HeartMotion().sample(times)
+    straight, carried = RateTracker(sample_rate=RATE), RateTracker(sample_rate=RATE)
+    state = carried.state_vector()
+    assert state.size == carried.state_size
+    reports = []
+    for value in height:
+        straight.add(value)
+        carried = RateTracker(sample_rate=RATE)
+        carried.load_state(state)
+        carried.add(value)
+        state = carried.state_vector()
+        reports.append((straight.heart_rate, carried.heart_rate))
+    reports = np.array(reports)
+    assert np.isfinite(reports[-1]).all()  # the heart locked within the run
+    np.testing.assert_array_equal(reports[:, 0], reports[:, 1])
+    assert carried.heart_state == straight.heart_state
+    with pytest.raises(InvalidParameterError, match="rate tracker state"):
+        carried.load_state(state[:-1])

@@ -7,6 +7,8 @@ import pytest
 from pydrake.autodiffutils import AutoDiffXd, ExtractValue
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
 
 from drake_aob.design.active_observer import (
     AobController,
@@ -23,7 +25,7 @@ from drake_aob.systems.arm import PROBE_DOWN_CONFIGURATION, add_probe_arm
 from drake_aob.systems.disturbance import DisturbanceSource
 from drake_aob.systems.force_sensor import ForceSensor, sensor_noise
 from drake_aob.systems.operational_space import OperationalSpaceController
-from drake_aob.systems.rates import EcgHeartRate, TrueHeartRate
+from drake_aob.systems.rates import EcgHeartRate, RateTrackerSystem, TrueHeartRate
 from drake_aob.systems.stiffness_estimator import StiffnessEstimatorSystem
 from drake_aob.systems.tissue_contact import TissueContactForce
 from drake_aob.tissue.models import Fractional, HuntCrossley, KelvinBoltzmann
@@ -344,6 +346,39 @@ def test_true_heart_rate_is_the_motions_instantaneous_rate():
     assert rate == pytest.approx(1.5, rel=0.05)
     with pytest.raises(InvalidParameterError, match="HeartMotion"):
         TrueHeartRate(Breathing())
+
+
+def test_rate_tracker_holds_its_priors_then_reports_the_heartbeat_it_locks():
+    motion = HeartMotion(heart_rate=1.3)
+    times = np.arange(0.0, 9.5, 1e-3)
+    surface, velocity = motion.sample(times)
+    builder = DiagramBuilder()
+    source = builder.AddSystem(
+        TrajectorySource(PiecewisePolynomial.FirstOrderHold(times, np.vstack([surface, velocity])))
+    )
+    tracker = builder.AddSystem(RateTrackerSystem(0.25, 1.0))
+    builder.Connect(source.get_output_port(), tracker.GetInputPort("surface_estimate"))
+    assert port_sizes(tracker) == (
+        {"surface_estimate": 2},
+        {"respiration_rate": 1, "heart_rate": 1, "rhythms_locked": 2},
+    )
+    assert tracker.num_discrete_state_groups() == 1 and tracker.num_continuous_states() == 0
+    simulator = Simulator(builder.Build())
+    context = tracker.GetMyContextFromRoot(simulator.get_context())
+
+    def outputs():
+        return [
+            tracker.GetOutputPort(name).Eval(context)[0]
+            for name in ("respiration_rate", "heart_rate")
+        ], list(tracker.GetOutputPort("rhythms_locked").Eval(context))
+
+    simulator.AdvanceTo(7.0)
+    # The first sample is at 1 s, so a 6 s heart window has not filled yet: the priors hold.
+    assert outputs() == ([0.25, 1.0], [0.0, 0.0])
+    simulator.AdvanceTo(9.0)
+    (respiration, heart), locked = outputs()
+    assert locked == [0.0, 1.0]  # the breath's 16 s window has not filled
+    assert respiration == 0.25 and heart == pytest.approx(1.3, rel=2e-3)
 
 
 @pytest.mark.parametrize("port", ["measured_force", "desired_force"])

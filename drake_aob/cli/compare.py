@@ -27,7 +27,7 @@ from drake_aob.cli.common import (
     positive_int,
     progress_bar,
 )
-from drake_aob.cli.simulate import CONTROLLER_CHOICES, add_motion_end_argument
+from drake_aob.cli.simulate import CONTROLLER_CHOICES, RATE_CHOICES, add_motion_end_argument
 
 #: The heart experiment's window: simulated time and where the errors start, s (the README's
 #: recorded-motion table; blind rates and oscillator phases have converged by 10 s).
@@ -119,11 +119,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--rates",
-        choices=("known", "estimated", "true"),
+        choices=RATE_CHOICES,
         help="the periodic controllers' rates (aob_periodic, aob_feedforward(_robust)): the "
         "ventilator and "
         "ECG, or a recording's rate columns, or --heart-rate/--respiration-rate (known, default); "
-        "estimated blind; or the synthetic heart's true rate (simulation only)",
+        "tracked from the surface motion the controller estimates (no ECG needed); estimated "
+        "blind from the force; or the synthetic heart's true rate (simulation only)",
     )
     parser.add_argument(
         "--supervisor",

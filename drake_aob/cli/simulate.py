@@ -35,7 +35,11 @@ CONTROLLER_CHOICES = (
     "off",
 )
 
-#: Where errors are measured from with blind rate estimation (after the rates are acquired).
+#: The periodic AOB's rate sources (drake_aob.scenarios.scenario.RATE_MODES), spelled here for the
+#: same reason.
+RATE_CHOICES = ("known", "tracked", "estimated", "true")
+
+#: Where errors are measured from with tracked or blind rates (after the rates are acquired).
 ESTIMATED_RATES_METRICS_START = 10.0
 
 PRINTED = [
@@ -111,13 +115,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=finite_float,
         metavar="S",
         help="simulated time, s (default: static 10, breathing and heart 20; 30 with --rates "
-        "estimated)",
+        "tracked or estimated)",
     )
     parser.add_argument(
         "--metrics-start",
         type=finite_float,
         metavar="S",
-        help="measure the errors from this time, s (default 5; 3 static; 10 with estimated rates)",
+        help="measure the errors from this time, s (default 5; 3 static; 10 with tracked or "
+        "estimated rates)",
     )
     parser.add_argument(
         "--seed", type=int, help="sensor-noise seed (default 0; also the realistic heart's draw)"
@@ -154,11 +159,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--rates",
-        choices=("known", "estimated", "true"),
+        choices=RATE_CHOICES,
         help="aob_periodic, aob_feedforward(_robust): rates from the ventilator and ECG (known, "
-        "default), "
-        "estimated blind, or the synthetic heart's true instantaneous rate (a simulation-only "
-        "bound)",
+        "default), tracked from the surface motion the controller estimates (no ECG needed), "
+        "estimated blind from the force, or the synthetic heart's true instantaneous rate (a "
+        "simulation-only bound)",
     )
     parser.add_argument(
         "--heart-harmonics",
@@ -377,13 +382,13 @@ def scenario_from_arguments(arguments: argparse.Namespace):
             setattr(periodic, field, value)
     if (
         scenario.controller.kind == "aob_periodic"
-        and periodic.rates == "estimated"
+        and periodic.rates in ("tracked", "estimated")
         and option("duration") is None
         and option("metrics_start") is None
         and option("scenario") is None
     ):
-        # Blind estimation first needs a heart window and a breath of data (about 8 s): the
-        # errors are measured after it, over 20 s.
+        # Tracking and blind estimation first need a heart window and a breath of data (the
+        # tracker locks the heart in 6.4-8.2 s): the errors are measured after it, over 20 s.
         scenario.metrics_start = max(scenario.metrics_start, ESTIMATED_RATES_METRICS_START)
         scenario.duration = scenario.metrics_start + 20.0
     if option("metrics_start") is not None:

@@ -129,6 +129,22 @@ class RhythmState:
     elsewhere: int = 0
     candidate: float = math.nan
 
+    def as_vector(self) -> FloatArray:
+        """The fields in order, as floats (``locked`` 0 or 1): :data:`RHYTHM_STATE_SIZE` long."""
+        return np.array([float(value) for value in vars(self).values()])
+
+    @classmethod
+    def from_vector(cls, vector: FloatArray) -> RhythmState:
+        """The inverse of :meth:`as_vector`."""
+        rate, locked, snr, agreeing, losing, elsewhere, candidate = (float(v) for v in vector)
+        return cls(
+            rate, bool(locked), snr, round(agreeing), round(losing), round(elsewhere), candidate
+        )
+
+
+#: Floats in :meth:`RhythmState.as_vector`.
+RHYTHM_STATE_SIZE = len(vars(RhythmState()))
+
 
 def _spectrum(signal: FloatArray, sample_rate: float, padded: int) -> tuple[FloatArray, float]:
     data = (signal - np.mean(signal)) * np.hanning(signal.size)
@@ -324,6 +340,42 @@ class RateTracker:
         self._heart_samples = round(self.heart.window * self.sample_rate)
         self._respiration_samples = round(self.respiration.window * self.sample_rate)
         self._keep = max(self._heart_samples, self._respiration_samples)
+
+    @property
+    def state_size(self) -> int:
+        """Floats in :meth:`state_vector`."""
+        return 1 + 2 * RHYTHM_STATE_SIZE + self._keep
+
+    def state_vector(self) -> FloatArray:
+        """All the tracker remembers, flat, so that a discrete Drake system can hold it:
+        ``[samples seen; heart state; respiration state; the last samples]`` (the samples
+        right-aligned, zeros before the first)."""
+        history = np.zeros(self._keep)
+        if self._history:
+            history[-len(self._history) :] = self._history
+        return np.concatenate(
+            [
+                [float(self._seen)],
+                self.heart_state.as_vector(),
+                self.respiration_state.as_vector(),
+                history,
+            ]
+        )
+
+    def load_state(self, vector: FloatArray) -> None:
+        """Continue from a :meth:`state_vector` of a tracker with the same settings."""
+        vector = np.asarray(vector, dtype=float)
+        if vector.size != self.state_size:
+            raise InvalidParameterError(
+                "rate tracker state", f"{vector.size} values", f"{self.state_size} values"
+            )
+        self._seen = round(vector[0])
+        heart = slice(1, 1 + RHYTHM_STATE_SIZE)
+        respiration = slice(heart.stop, heart.stop + RHYTHM_STATE_SIZE)
+        self.heart_state = RhythmState.from_vector(vector[heart])
+        self.respiration_state = RhythmState.from_vector(vector[respiration])
+        kept = min(self._seen, self._keep)
+        self._history = vector[vector.size - kept :].tolist()
 
     @property
     def heart_rate(self) -> float:

@@ -81,6 +81,7 @@ from drake_aob.systems.operational_space import operational_space_law
 from drake_aob.systems.rates import (
     EcgHeartRate,
     RateEstimatorSystem,
+    RateTrackerSystem,
     RecordedRate,
     TrueHeartRate,
 )
@@ -134,8 +135,9 @@ LOGGED_SIGNALS = {
     "feedforward": ("feedforward", "feedforward", 10, True),
     "surface_estimate": ("feedforward", "surface_estimate", 10, True),
 }
-#: The rates the periodic AOB reads are logged as it reads them: at ``t_k``, before any update.
-RATE_SIGNALS = ("respiration_rate", "heart_rate")
+#: The rates the periodic AOB reads are logged as it reads them: at ``t_k``, before any update
+#: (and, with tracked rates, which rhythms the tracker has locked).
+RATE_SIGNALS = ("respiration_rate", "heart_rate", "rhythms_locked")
 
 
 def simulated_tissue(scenario: Scenario) -> TissueModel:
@@ -392,7 +394,7 @@ def known_rate_sources(scenario: Scenario, motion: SurfaceMotion) -> KnownRates:
             "known",
             f"a known {' and '.join(missing)} rate: the motion file's columns "
             f"({', '.join(RHYTHM_COLUMNS)}) or the flags --heart-rate HZ and "
-            "--respiration-rate HZ (or --rates estimated)",
+            "--respiration-rate HZ (or --rates tracked)",
         )
     period = rhythm.period if rhythm is not None else math.inf
     return KnownRates(respiration, heart, initial, period)
@@ -409,10 +411,10 @@ def initial_rates(scenario: Scenario, motion: SurfaceMotion) -> dict[str, float]
         raise InvalidParameterError(
             "controller.periodic.rates",
             "true",
-            "'known' or 'estimated' (true rates exist only "
+            "'known', 'tracked' or 'estimated' (true rates exist only "
             f"for the synthetic heart motion, not {scenario.motion.kind!r})",
         )
-    if periodic.rates == "estimated":
+    if periodic.rates in ("tracked", "estimated"):
         return {"respiration": periodic.prior_respiration_rate, "heart": periodic.prior_heart_rate}
     return known_rate_sources(scenario, motion).initial
 
@@ -650,7 +652,8 @@ class ControllerHalf:
 
     Attributes:
         systems: its subsystems by key ("osc", and "controller", "aob", "supervisor",
-            "estimator", "feedforward", "rate_estimator", "heart_rate_source" when present).
+            "estimator", "feedforward", "rate_estimator", "rate_tracker", "surface_estimator",
+            "heart_rate_source" when present).
         inputs: by :data:`PLANT_OUTPUTS` (the plant half's outputs), the input ports that
             read each (a list: one signal feeds several systems).
         outputs: ``joint_torque`` (N m).
@@ -847,7 +850,7 @@ def add_controller_half(
             connect(own, controller.GetInputPort("applied_control"))
         if retune is not None:
             rate_ports = _add_rate_sources(
-                builder, scenario, motion, aob, systems, consume, force, osc
+                builder, scenario, motion, aob, systems, consume, force, osc, inputs
             )
         consume(force, controller.GetInputPort("measured_force"))
         connect(desired.get_output_port(), controller.GetInputPort("desired_force"))
@@ -1009,10 +1012,10 @@ def build_closed_loop(scenario: Scenario, *, meshcat: Any = None) -> ClosedLoop:
 
 
 def _add_rate_sources(
-    builder, scenario: Scenario, motion, aob, systems, consume, force_port, osc
+    builder, scenario: Scenario, motion, aob, systems, consume, force_port, osc, inputs
 ) -> dict[str, Any]:
     """Respiration and heart rates for the periodic AOB: known (ventilator, ECG, recorded
-    channels), true or estimated; their ports by name."""
+    channels), true, tracked or estimated; their ports by name."""
     T = scenario.sample_period
     mode = scenario.controller.periodic.rates
     if mode in ("known", "true"):
@@ -1038,6 +1041,33 @@ def _add_rate_sources(
             )
         systems["heart_rate_source"] = heart
         heart_port = heart.get_output_port()
+    elif mode == "tracked":
+        prior = initial_rates(scenario, motion)
+        feedforward = systems.get("feedforward")
+        if feedforward is None:
+            # The feed-forward's surface estimate, its output left unused: one arithmetic for
+            # the surface whether or not the feed-forward drives the tool.
+            systems["surface_estimator"] = feedforward = builder.AddNamedSystem(
+                "surface_estimator", SurfaceMotionFeedforward(feedforward_design(scenario))
+            )
+            consume(force_port, feedforward.GetInputPort("measured_force"))
+            inputs["tool_tip_state"].append(feedforward.GetInputPort("tool_tip_state"))
+        systems["rate_tracker"] = tracker = builder.AddNamedSystem(
+            "rate_tracker", RateTrackerSystem(prior["respiration"], prior["heart"])
+        )
+        builder.Connect(
+            feedforward.GetOutputPort("surface_estimate"),
+            tracker.GetInputPort("surface_estimate"),
+        )
+        respiration_port = tracker.GetOutputPort("respiration_rate")
+        heart_port = tracker.GetOutputPort("heart_rate")
+        builder.Connect(respiration_port, aob.GetInputPort("respiration_rate"))
+        builder.Connect(heart_port, aob.GetInputPort("heart_rate"))
+        return {
+            "respiration_rate": respiration_port,
+            "heart_rate": heart_port,
+            "rhythms_locked": tracker.GetOutputPort("rhythms_locked"),
+        }
     else:
         prior = initial_rates(scenario, motion)
         systems["rate_estimator"] = estimator = builder.AddNamedSystem(

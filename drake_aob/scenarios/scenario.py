@@ -170,16 +170,17 @@ class PeriodicConfig:
 
     Attributes:
         rates: "known" (the ventilator and an ECG: the synthetic heart's beats, a recording's
-            rate columns, or the constant rates below), "estimated" (blind, from the force
-            and the control) or "true" (simulation only: the synthetic heart's
-            instantaneous rate, the bound for any rate source).
+            rate columns, or the constant rates below), "tracked" (by the rate tracker, from
+            the surface motion estimated from the force and the tool position), "estimated"
+            (blind, from the force and the control) or "true" (simulation only: the
+            synthetic heart's instantaneous rate, the bound for any rate source).
         heart_rate, respiration_rate: constant known rates, Hz (0: from the motion).
         respiration_harmonics, heart_harmonics: oscillators per rhythm.
         oscillator_covariance_per_hz: q of an oscillator per Hz of its frequency.
         rise_time: s, and qp: the base design's triple pole and random-walk covariance (qx and
             r come from the controller section).
         prior_respiration_rate, prior_heart_rate: Hz, the rates assumed before an estimate
-            exists (estimated rates only).
+            exists (tracked and estimated rates only).
         retune_period: s between Kalman-gain checks; gain_tolerance: relative rate change that
             recomputes the gain.
     """
@@ -386,9 +387,9 @@ class ArmConfig:
     command_limit: float = 0.0
 
 
-#: Rate sources of ``controller.periodic.rates``: the ventilator setting and an ECG, blind
-#: estimation, or (simulation only) the synthetic heart's true instantaneous rate.
-RATE_MODES = ("known", "estimated", "true")
+#: Rate sources of ``controller.periodic.rates``: the ventilator setting and an ECG, the rate
+#: tracker, blind estimation, or (simulation only) the synthetic heart's true instantaneous rate.
+RATE_MODES = ("known", "tracked", "estimated", "true")
 #: The kinds of ``controller.kind`` a built scenario holds ("off": no force control).
 CONTROLLER_KINDS = (*FORCE_CONTROLLER_KINDS, "off")
 #: What the on-line estimator estimates (see ``EstimatorConfig.parameters``).

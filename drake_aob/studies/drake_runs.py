@@ -42,10 +42,14 @@ class ControllerRow:
 DEFAULT_ROWS = (
     ControllerRow("paper's AOB", "aob"),
     ControllerRow("periodic AOB, known rates", "aob_periodic", "known"),
+    ControllerRow("periodic AOB, tracked rates", "aob_periodic", "tracked"),
     ControllerRow("periodic AOB, blind rates", "aob_periodic", "estimated"),
     ControllerRow("new: feed-forward, known rates", "aob_feedforward", "known"),
+    ControllerRow("new: feed-forward, tracked rates", "aob_feedforward", "tracked"),
     ControllerRow("new: feed-forward, blind rates", "aob_feedforward", "estimated"),
 )
+#: The rate signals a periodic controller's entry keeps (``rate_signals``).
+RATE_SIGNAL_NAMES = ("respiration_rate", "heart_rate", "rhythms_locked")
 
 
 def testbed_scenario(
@@ -139,6 +143,12 @@ def run_testbed(
         if keep_signals:
             times, force = run.signal("contact_force")
             entry["signals"] = (times, force - scenario.controller.desired_force)
+        if "heart_rate" in run.signals:
+            # The rates the controller read (and, tracked, which rhythms were locked): the
+            # rate source's figures (lock time, error) come from these.
+            entry["rate_signals"] = {
+                name: run.signals[name] for name in RATE_SIGNAL_NAMES if name in run.signals
+            }
         results.append(entry)
     if keep_signals:
         times, force = reference.signal("contact_force")

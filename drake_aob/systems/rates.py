@@ -1,4 +1,5 @@
-"""Where the periodic AOB's rates come from: an ECG R-peak trigger, or blind estimation."""
+"""Where the periodic AOB's rates come from: an ECG R-peak trigger, a tracker of the surface's
+rhythms, or blind estimation from the force."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from drake_aob.design.periodic import (
     harmonic_fit_energy,
 )
 from drake_aob.design.plant import DiscretePlant
+from drake_aob.design.rate_tracking import RateTracker
 from drake_aob.errors import InvalidParameterError, require_positive
 from drake_aob.motion import HeartMotion, Rhythm
 
@@ -311,3 +313,92 @@ class RateEstimatorSystem(LeafSystem):
             )
             if prominence > self.min_prominence:
                 state[0] = rate
+
+
+class RateTrackerSystem(LeafSystem):
+    """Heart and respiration rates tracked from the estimated surface motion.
+
+    Runs :class:`~drake_aob.design.rate_tracking.RateTracker` (the tracker's one
+    implementation) on the surface height the controller infers from its force and tool
+    position (the feed-forward's ``s_hat = K^-1(y) - x``, tracked by its Kalman filter), sampled
+    every ``1 / tracker.sample_rate`` s from ``start_time`` on (the approach to the desired force
+    left out). In a displacement the heartbeat's fundamental dominates its harmonics and the
+    breath is its largest component, whatever the controller does: on the nominal tissue
+    ``s_hat`` does not depend on the control at all.
+
+    Each rate output is the tracked rate while that rhythm is locked; before the first lock the
+    prior rate, and after a loss the last locked rate (the oscillators keep turning where the
+    rhythm was). ``rhythms_locked`` says which rhythms are present: breathing alone leaves the
+    heart unlocked ("no heartbeat").
+
+    Input ports:   surface_estimate [s; s'] (m, m/s)
+    Output ports:  respiration_rate (Hz), heart_rate (Hz), rhythms_locked [respiration; heart]
+                   (1 locked, 0 not)
+    State:         one discrete group [respiration rate; heart rate; the tracker's
+                   :meth:`~drake_aob.design.rate_tracking.RateTracker.state_vector`], updated
+                   every ``1 / tracker.sample_rate`` s
+
+    The system is float only: the rates are a scheduling signal of the periodic AOB, whose
+    margins are analysed at the rates in use (:mod:`drake_aob.studies.comparison`), not
+    linearised through the tracker.
+
+    Args:
+        prior_respiration_rate, prior_heart_rate: Hz, output until the rhythm first locks.
+        tracker: a fresh tracker whose settings are used (default: 50 Hz, updates every 0.2 s).
+        start_time: s before the first sample.
+    """
+
+    def __init__(
+        self,
+        prior_respiration_rate: float,
+        prior_heart_rate: float,
+        tracker: RateTracker | None = None,
+        *,
+        start_time: float = 1.0,
+    ) -> None:
+        super().__init__()
+        require_positive("prior_respiration_rate", prior_respiration_rate, "Hz")
+        require_positive("prior_heart_rate", prior_heart_rate, "Hz")
+        self.tracker = tracker if tracker is not None else RateTracker()
+        self.sample_period = 1.0 / self.tracker.sample_rate
+        start_time = max(0.0, start_time)
+        self.DeclareDiscreteState(
+            np.concatenate(
+                [[prior_respiration_rate, prior_heart_rate], self.tracker.state_vector()]
+            )
+        )
+        # The first sample at start_time (rounded to a sample), one every sample_period after.
+        offset = round(start_time / self.sample_period) * self.sample_period
+        self.DeclarePeriodicDiscreteUpdateEvent(self.sample_period, offset, self._update)
+        self._surface_estimate = self.DeclareVectorInputPort("surface_estimate", 2)
+        state = {self.xd_ticket()}
+        for index, name in enumerate(("respiration_rate", "heart_rate")):
+            self.DeclareVectorOutputPort(
+                name, 1, functools.partial(self._calc_rate, index), prerequisites_of_calc=state
+            )
+        self.DeclareVectorOutputPort(
+            "rhythms_locked", 2, self._calc_rhythms_locked, prerequisites_of_calc=state
+        )
+
+    def _calc_rate(self, index: int, context, output) -> None:
+        output.SetAtIndex(0, context.get_discrete_state_vector().GetAtIndex(index))
+
+    def _calc_rhythms_locked(self, context, output) -> None:
+        self.tracker.load_state(context.get_discrete_state_vector().CopyToVector()[2:])
+        output.SetFromVector(
+            [
+                float(math.isfinite(self.tracker.respiration_rate)),
+                float(math.isfinite(self.tracker.heart_rate)),
+            ]
+        )
+
+    def _update(self, context, discrete_state) -> None:
+        state = context.get_discrete_state_vector().CopyToVector()
+        # The system's own tracker is scratch: the context's state is the truth.
+        self.tracker.load_state(state[2:])
+        self.tracker.add(self._surface_estimate.Eval(context)[0])
+        for index, rate in enumerate((self.tracker.respiration_rate, self.tracker.heart_rate)):
+            if math.isfinite(rate):
+                state[index] = rate
+        state[2:] = self.tracker.state_vector()
+        discrete_state.set_value(state)
