@@ -3,12 +3,13 @@
     python benchmarks/bench_periodic.py [--duration 10] [--repeats 3]
 
 Runs the heart preset (synthetic heart, ECG rates for the periodic designs) with the paper's AOB,
-the periodic AOB (known rates, the ECG's RSA tracker moving the rates every sample; blind; and
-tracked rates) and the new design (``aob_feedforward``, known and tracked rates), interleaved so
-that each repeat sees the same machine load, and prints each one's CPU time per simulated second
+the periodic AOB (known rates, the ECG's RSA tracker moving the rates every sample; and blind)
+and the new design (``aob_feedforward``), interleaved so that each repeat sees the same machine
+load, and prints each one's CPU time per simulated second
 (median over the repeats) and its ratio to the paper's AOB in the same repeat (issue 9's target:
-the periodic AOB at most 1.5x the paper's), the rate tracker's cost as the ratio of each
-controller with tracked rates to the same controller with the ECG's in the same repeat,
+the periodic AOB at most 1.5x the paper's), the rate tracker's CPU per tick alone (``rates:
+tracked``, once its windows have filled: before, it only stores samples) and the ratio of each
+periodic loop with it added to the loop without it,
 then the simulation's CPU time per 1 ms tick (``AdvanceTo`` only, without the build) against
 the arm alone under the same integrator (the heart preset's RK3), timed in the same repeat
 (issue 12's target: the periodic AOB at most 10x the arm).
@@ -31,15 +32,10 @@ CONTROLLERS = (
     ("aob", "aob", None),
     ("aob_periodic", "aob_periodic", "known"),
     ("aob_periodic blind", "aob_periodic", "estimated"),
-    ("aob_periodic tracked", "aob_periodic", "tracked"),
     ("aob_feedforward", "aob_feedforward", "known"),
-    ("aob_feedforward tracked", "aob_feedforward", "tracked"),
 )
-#: (tracked rates, the same controller with the ECG's): the rate tracker's cost as a ratio.
-TRACKED_AGAINST = (
-    ("aob_periodic tracked", "aob_periodic"),
-    ("aob_feedforward tracked", "aob_feedforward"),
-)
+#: The surface motion the rate tracker is timed on (its windows filled first), s.
+TRACKER_WARM_UP = 17.0
 
 
 def cpu_per_second(controller: str, rates: str | None, duration: float) -> tuple[float, float]:
@@ -55,6 +51,32 @@ def cpu_per_second(controller: str, rates: str | None, duration: float) -> tuple
     return (time.process_time() - start) / duration, 1e6 * run.cpu_time / (duration * 1e3)
 
 
+def tracker_alone(duration: float) -> float:
+    """CPU per 1 ms tick, us, of the rate tracker (``rates: tracked``) on the synthetic heart's
+    surface, once its heart and breath windows have filled (before that it only stores
+    samples): the work it adds to a loop."""
+    import numpy as np
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import TrajectorySource
+    from pydrake.trajectories import PiecewisePolynomial
+
+    from drake_aob.motion import HeartMotion
+    from drake_aob.systems.rates import RateTrackerSystem
+
+    times = np.arange(0.0, TRACKER_WARM_UP + duration + 0.1, 1e-3)
+    surface = np.vstack(HeartMotion().sample(times))
+    builder = DiagramBuilder()
+    source = builder.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(times, surface)))
+    tracker = builder.AddSystem(RateTrackerSystem(0.25, 1.0))
+    builder.Connect(source.get_output_port(), tracker.GetInputPort("surface_estimate"))
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(TRACKER_WARM_UP)
+    start = time.process_time()
+    simulator.AdvanceTo(TRACKER_WARM_UP + duration)
+    return 1e6 * (time.process_time() - start) / (duration * 1e3)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=10.0)
@@ -64,7 +86,7 @@ def main() -> None:
     costs = {label: [] for label, *_ in CONTROLLERS}
     ratios = {label: [] for label, *_ in CONTROLLERS}
     ticks = {label: [] for label, *_ in CONTROLLERS}
-    arm = []
+    arm, tracker = [], []
     integrator = preset("heart").simulator.integration_scheme
     for _ in range(arguments.repeats):
         arm.append(arm_alone(integrator, arguments.duration))
@@ -72,6 +94,7 @@ def main() -> None:
             label: cpu_per_second(name, rates, arguments.duration)
             for label, name, rates in CONTROLLERS
         }
+        tracker.append(tracker_alone(arguments.duration))
         for label, (cost, tick) in measured.items():
             costs[label].append(cost)
             ratios[label].append(cost / measured["aob"][0])
@@ -83,14 +106,13 @@ def main() -> None:
             f"(us per 1 ms tick), x{statistics.median(ratios[label]):.2f} the paper's AOB "
             f"(range {min(ratios[label]):.2f}-{max(ratios[label]):.2f})"
         )
-    for tracked, known in TRACKED_AGAINST:
+    for label in ("aob_periodic", "aob_feedforward"):
         # Each repeat's own pair: the same machine load on both.
-        pairs = [a / b for a, b in zip(costs[tracked], costs[known], strict=True)]
+        added = [1.0 + t / (1e3 * c) for t, c in zip(tracker, costs[label], strict=True)]
         print(
-            f"  {tracked:<24} x{statistics.median(pairs):.3f} {known} with the ECG's rates "
-            f"(range {min(pairs):.3f}-{max(pairs):.3f}), "
-            f"{1e3 * (statistics.median(costs[tracked]) - statistics.median(costs[known])):+.1f}"
-            " us per tick"
+            f"  + rate tracker       {statistics.median(tracker):7.1f} us per 1 ms tick (windows "
+            f"full), x{statistics.median(added):.3f} {label}'s loop with it added (range "
+            f"{min(added):.3f}-{max(added):.3f})"
         )
     print(f"  arm alone ({integrator}) {statistics.median(arm):.1f} us per tick; per tick:")
     for label in ticks:
