@@ -344,7 +344,8 @@ class RateTrackerSystem(LeafSystem):
 
     Args:
         prior_respiration_rate, prior_heart_rate: Hz, output until the rhythm first locks.
-        tracker: a fresh tracker whose settings are used (default: 50 Hz, updates every 0.2 s).
+        tracker: the tracker to run, its settings and its state at t = 0 (default: a fresh
+            one at 50 Hz, updating every 0.2 s); the system keeps it only as scratch.
         start_time: s before the first sample.
     """
 
