@@ -90,6 +90,8 @@ def test_an_interrupt_is_one_line_and_ends_every_worker(send, status):
 )
 def test_a_signal_in_a_deferred_section_is_raised_on_leaving_it():
     reached_the_end = False
+    # Python's own handler to start from, whatever an earlier test in this process left.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     with pytest.raises(KeyboardInterrupt), signals_deferred():
         # To this thread: a signal sent to the process may go to any thread of it that does
         # not block it (in the full suite, one of another test's libraries).

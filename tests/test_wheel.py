@@ -51,10 +51,13 @@ def wheel_environment(tmp_path_factory) -> Path:
             text=True,
         ).stdout.strip()
     )
+    # Without PYTHONPATH: a checkout on it (with the metadata a build leaves there) would be
+    # taken for drake-aob already installed, and pip would install nothing.
     subprocess.run(
         [str(python), "-m", "pip", "install", "-q", "--no-deps", str(wheel)],
         check=True,
         capture_output=True,
+        env={key: value for key, value in os.environ.items() if key != "PYTHONPATH"},
     )
     # After the install: through the path file pip would see the editable install of the
     # repository (same name and version) and install nothing.

@@ -33,7 +33,9 @@ from drake_aob.cli.simulate import CONTROLLER_CHOICES, RATE_CHOICES, add_motion_
 #: recorded-motion table; blind rates and oscillator phases have converged by 10 s).
 HEART_WINDOW = (25.0, 10.0)
 
-DEFAULT_CONTROLLERS = "aob,aob_tuned,aob_periodic,aob_feedforward,aob_elastic,pi,impedance,off"
+DEFAULT_CONTROLLERS = (
+    "aob,aob_tuned,aob_periodic,aob_feedforward,aob_feedforward_robust,aob_elastic,pi,impedance,off"
+)
 
 COLUMNS = [
     ("compensation_ratio", "comp. p2p", "{:9.1%}"),
