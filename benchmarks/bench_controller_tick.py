@@ -22,9 +22,10 @@ import sys
 import time
 
 import numpy as np
-from drake import lcmt_force_torque, lcmt_iiwa_status
+from drake import lcmt_force_torque
 from pydrake.lcm import DrakeLcm
 
+from drake_aob.hardware.messages import iiwa_status_message
 from drake_aob.hardware.processes import Channels
 from drake_aob.hardware.realtime import build_controller_process
 from drake_aob.hardware.robots import robot_driver
@@ -32,23 +33,6 @@ from drake_aob.robots import arm_model
 from drake_aob.scenarios.builder import initial_contact, simulated_tissue
 from drake_aob.scenarios.scenario import preset
 from drake_aob.systems.arm import start_pose
-
-
-def status_message(positions: np.ndarray, utime: int) -> bytes:
-    status = lcmt_iiwa_status()
-    status.utime, status.num_joints = utime, len(positions)
-    status.joint_position_measured = list(positions)
-    zeros = [0.0] * len(positions)
-    for name in (
-        "joint_velocity_estimated",
-        "joint_position_commanded",
-        "joint_position_ipo",
-        "joint_torque_measured",
-        "joint_torque_commanded",
-        "joint_torque_external",
-    ):
-        setattr(status, name, zeros)
-    return status.encode()
 
 
 def force_message(force: float, utime: int) -> bytes:
@@ -76,14 +60,14 @@ def measure(robot: str, cycles: int, profile: cProfile.Profile | None) -> dict[s
     context = simulator.get_mutable_context()
     state = np.concatenate([positions, np.zeros_like(positions)])
     process.side.set_initial_conditions(context, state)
-    lcm.Publish(channels.status, status_message(positions, 1))
+    lcm.Publish(channels.status, iiwa_status_message(positions, 1))
     lcm.Publish(channels.force, force_message(force[0], 1))
     lcm.HandleSubscriptions(0)
     simulator.Initialize()
     times = []
     for k in range(1, cycles + 1):
         stamp = 1 + k * 1000
-        lcm.Publish(channels.status, status_message(positions, stamp))
+        lcm.Publish(channels.status, iiwa_status_message(positions, stamp))
         lcm.Publish(channels.force, force_message(force[k], stamp))
         if profile is not None:
             profile.enable()

@@ -23,7 +23,6 @@ import pytest
 from drake import (
     lcmt_force_torque,
     lcmt_iiwa_command,
-    lcmt_iiwa_status,
     lcmt_panda_command,
     lcmt_panda_status,
 )
@@ -33,7 +32,7 @@ from drake_aob.design.safety import HOLD, MODES
 from drake_aob.errors import InvalidParameterError
 from drake_aob.hardware.lcmlog import CONTROLLER_CHANNEL, read_controller_trace, read_lcm_log
 from drake_aob.hardware.link import FaultyLink, parse_link_fault
-from drake_aob.hardware.messages import message_utime, restamped
+from drake_aob.hardware.messages import iiwa_status_message, message_utime, restamped
 from drake_aob.hardware.processes import Channels, simulate_lockstep
 from drake_aob.hardware.realtime import HOLD_TIME, build_controller_process, run_controller
 from drake_aob.hardware.robots import robot_driver
@@ -195,21 +194,10 @@ class ReflectingRobot:
         self.publish()
 
     def publish(self):
-        status = lcmt_iiwa_status()
-        status.utime, status.num_joints = round(time.time() * 1e6), 3
-        status.joint_position_measured = list(self.positions)
-        for name in (
-            "joint_velocity_estimated",
-            "joint_position_commanded",
-            "joint_position_ipo",
-            "joint_torque_measured",
-            "joint_torque_commanded",
-            "joint_torque_external",
-        ):
-            setattr(status, name, [0.0] * 3)
-        self.lcm.Publish("IIWA_STATUS", status.encode())
+        utime = round(time.time() * 1e6)
+        self.lcm.Publish("IIWA_STATUS", iiwa_status_message(self.positions, utime))
         force = lcmt_force_torque()
-        force.timestamp = status.utime
+        force.timestamp = utime
         self.lcm.Publish("FORCE_TORQUE", force.encode())
 
     def _answer(self, data: bytes):

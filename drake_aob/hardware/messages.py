@@ -13,7 +13,7 @@ import struct
 import time
 
 import numpy as np
-from drake import lcmt_force_torque
+from drake import lcmt_force_torque, lcmt_iiwa_status
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import BasicVector, LeafSystem
@@ -241,3 +241,23 @@ class ToolTipKinematics(LeafSystem):
     def _calc_tool_tip(self, context, output):
         p_WoEo_W, v_WEo_W, _ = self._kinematics.tool_tip(self._state.Eval(context))
         output.SetFromVector(np.concatenate([p_WoEo_W, v_WEo_W]))
+
+
+def iiwa_status_message(positions: np.ndarray, utime: int) -> bytes:
+    """An encoded ``lcmt_iiwa_status`` of an arm held still at ``positions`` (rad; every
+    velocity, torque and commanded field zero), stamped ``utime`` (us): what a driver sends
+    before the first command, for tests and benchmarks that stand in for it."""
+    status = lcmt_iiwa_status()
+    status.utime, status.num_joints = utime, len(positions)
+    status.joint_position_measured = list(positions)
+    zeros = [0.0] * len(positions)
+    for name in (
+        "joint_velocity_estimated",
+        "joint_position_commanded",
+        "joint_position_ipo",
+        "joint_torque_measured",
+        "joint_torque_commanded",
+        "joint_torque_external",
+    ):
+        setattr(status, name, zeros)
+    return status.encode()
