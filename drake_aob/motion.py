@@ -165,6 +165,13 @@ class Breathing(SurfaceMotion):
         )
 
 
+def _from(time: Any, start: float, after: Any, before: Any) -> Any:
+    """``after`` from ``start`` on, ``before`` until then: elementwise on an array of times."""
+    if isinstance(time, np.ndarray):
+        return np.where(time >= start, after, before)
+    return after if time >= start else before
+
+
 @dataclass(frozen=True)
 class RateStep:
     """The heart rate changes to ``rate`` (Hz) at ``time`` (s)."""
@@ -242,8 +249,7 @@ class HeartMotion(SurfaceMotion):
         """Instantaneous heart rate, Hz."""
         rate = self.heart_rate
         for step in self.rate_steps:
-            if time >= step.time:
-                rate = step.rate
+            rate = _from(time, step.time, step.rate, rate)
         if self.variability:
             rate = rate * (
                 1.0 + self.variability * np.sin(TWO_PI * self.variability_frequency * time)
@@ -254,9 +260,13 @@ class HeartMotion(SurfaceMotion):
         """Heartbeat phase in cycles: the exact integral of :meth:`heart_rate_at` from 0."""
         cycles, start, rate = 0.0 * time, 0.0, self.heart_rate
         for step in self.rate_steps:
-            if time >= step.time:
-                cycles = cycles + self._rate_integral(rate, start, step.time)
-                start, rate = step.time, step.rate
+            cycles = cycles + _from(
+                time, step.time, self._rate_integral(rate, start, step.time), 0.0
+            )
+            start, rate = (
+                _from(time, step.time, step.time, start),
+                _from(time, step.time, step.rate, rate),
+            )
         return cycles + self._rate_integral(rate, start, time)
 
     def _rate_integral(self, rate: float, start: Any, stop: Any) -> Any:
@@ -274,9 +284,15 @@ class HeartMotion(SurfaceMotion):
             + (self.heart_rate_at(time) - self.respiration_rate) * self._is_heart
         )
         angle = cycles * self._harmonics + self._phases
-        displacement = self._amplitudes @ np.sin(angle) - self._offset
-        velocity = (self._amplitudes * self._harmonics * rate) @ np.cos(angle)
+        # Sums over the last axis: the harmonics of one time, or of each row of a column of
+        # times (so that a sample and the scalar call give the same numbers).
+        displacement = np.sum(self._amplitudes * np.sin(angle), axis=-1) - self._offset
+        velocity = np.sum(self._amplitudes * self._harmonics * rate * np.cos(angle), axis=-1)
         return displacement, velocity
+
+    def sample(self, time):
+        # surface_state's arithmetic on a column of times at once (a row of harmonics each).
+        return self.surface_state(np.asarray(time, dtype=float)[:, np.newaxis])
 
     def rhythm(self) -> Rhythm:
         """The ECG sees a beat each time the heartbeat phase completes a cycle."""

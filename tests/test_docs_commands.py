@@ -1,14 +1,23 @@
-"""Every command the README and the user guide show runs as written (on a copy of the repository's
-example files, so that nothing in the checkout is written)."""
+"""Every command the README and the user guide show parses as written and runs (on a copy of the
+repository's example files, so that nothing in the checkout is written).
+
+A ``simulate`` or ``compare`` command runs here over a shorter window than it shows (see
+:data:`WINDOW`): what this test guards is that each command, its options and its files still
+work; its figures are the full command's, which the documents print and anyone can rerun, and
+the long runs' behaviour has tests of its own.
+"""
 
 from __future__ import annotations
 
 import glob
+import itertools
 import re
 import shlex
 from pathlib import Path
 
 import pytest
+
+from drake_aob.cli.main import build_parser
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCUMENTS = ("README.md", "docs/user-guide.md")
@@ -67,6 +76,39 @@ def command_runs() -> list[tuple[str, list[str]]]:
 
 RUNS = command_runs()
 
+#: The simulated window of a ``simulate`` or ``compare`` command in this test, s (a command that
+#: shows a shorter one keeps it), with errors measured over its second half. A fault the guide
+#: starts at 6 s still happens in it.
+WINDOW = 8.0
+
+
+def within_window(words: list[str]) -> list[str]:
+    """``words`` (a command's arguments) with the simulated window cut to :data:`WINDOW`."""
+    if words[0] not in ("simulate", "compare"):
+        return words
+    options = dict(itertools.pairwise(words))
+    if "--duration" in options and float(options["--duration"]) <= WINDOW:
+        return words
+    kept, skip = [], False
+    for word in words:
+        if skip:
+            skip = False
+        elif word in ("--duration", "--metrics-start"):
+            skip = True
+        else:
+            kept.append(word)
+    return [*kept, "--duration", f"{WINDOW:g}", "--metrics-start", f"{WINDOW / 2:g}"]
+
+
+def test_the_window_is_cut_only_where_it_is_longer():
+    assert within_window(["simulate", "heart", "--duration", "25", "--json"]) == [
+        "simulate", "heart", "--json", "--duration", "8", "--metrics-start", "4",
+    ]  # fmt: skip
+    assert within_window(["compare", "heart"])[-4:] == ["--duration", "8", "--metrics-start", "4"]
+    short = ["simulate", "static", "--duration", "2", "--metrics-start", "1"]
+    assert within_window(short) == short
+    assert within_window(["tune", "heart"]) == ["tune", "heart"]
+
 
 def test_the_documents_show_commands():
     assert len(BLOCKS) >= 5 and sum(len(lines) for _, lines in BLOCKS) >= 15
@@ -88,5 +130,6 @@ def test_documented_commands_run_as_written(lines, run_cli, tmp_path, monkeypatc
         for word in shlex.split(line)[1:]:
             # The shell would expand the file patterns.
             words += sorted(glob.glob(word)) if "*" in word else [word]
-        code, _, err = run_cli(*words)
+        build_parser().parse_args(words)  # as written: a usage error exits 2 here
+        code, _, err = run_cli(*within_window(words))
         assert code == 0, f"{line}: {err}"

@@ -46,6 +46,18 @@ def test_motions_start_at_zero_and_their_rate_is_the_derivative(motion):
     np.testing.assert_allclose(numeric[1:-1][smooth[1:-1]], rate[1:-1][smooth[1:-1]], atol=2e-5)
 
 
+def test_a_sampled_heart_is_its_motion_at_each_time():
+    # A sample evaluates all times at once: it must be surface_state's numbers, steps included.
+    motion = HeartMotion(variability=0.1, rate_steps=(RateStep(3.0, 1.44), RateStep(7.0, 0.96)))
+    times = np.array([0.0, 1.3, 2.999, 3.0, 3.5, 6.9999, 7.0, 11.2])
+    displacement, rate = motion.sample(times)
+    expected = np.array([motion.surface_state(float(t)) for t in times])
+    assert np.array_equal(displacement, expected[:, 0]) and np.array_equal(rate, expected[:, 1])
+    assert motion.heart_rate_at(times[:, None])[:, 0].tolist() == [
+        motion.heart_rate_at(float(t)) for t in times
+    ]
+
+
 def test_breathing_is_the_papers_sinusoid():
     displacement, _ = Breathing().sample(TIME)
     assert np.ptp(displacement) == pytest.approx(0.010, rel=1e-6)

@@ -9,6 +9,7 @@ root search.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -125,6 +126,9 @@ def triple_pole_metrics(plant: ContactPlant, pole: float) -> StepMetrics:
     return step_metrics(response, plant.sample_period)
 
 
+# Memoised: its root search runs about twenty closed-loop step responses, and a design search
+# asks the same plant for the same rise time once per design.
+@functools.lru_cache(maxsize=512)
 def triple_pole_for_rise_time(plant: ContactPlant, rise_time: float) -> float:
     """The real triple discrete pole ``z0`` whose closed loop has 10-90 % rise time ``rise_time``.
 
