@@ -15,6 +15,7 @@ from drake_aob.scenarios.builder import build_closed_loop
 from drake_aob.scenarios.controllers import apply_controller
 from drake_aob.scenarios.experiment import compute_metrics, simulate
 from drake_aob.scenarios.scenario import preset
+from drake_aob.systems.safety_supervisor import SafetySupervisor
 
 LIMITS = SafetyLimits()
 T = 1e-3
@@ -312,3 +313,41 @@ def test_a_tool_position_error_moves_the_feedforward_not_the_force_before_it():
     before, after = times < 1.0, times > 1.0
     assert np.allclose(forces[True][before], forces[False][before], rtol=0.0, atol=1e-12)
     assert np.max(np.abs(forces[True][after] - forces[False][after])) > 0.05
+
+
+def test_off_the_controller_the_speed_loop_holds_the_rate_sampled_at_the_update():
+    # A 1 kHz supervisor: its retract command between samples is the one of the tool rate it
+    # read at the last update, not of the rate the integrator's stages see.
+    supervisor = SafetySupervisor(LIMITS, velocity_gain=10.0, sample_period=T)
+    context = supervisor.CreateDefaultContext()
+    for port, value in (("measured_force", 2.0), ("command", 0.7), ("force_prediction", 2.0)):
+        supervisor.GetInputPort(port).FixValue(context, [value])
+    supervisor.GetInputPort("tool_tip_state").FixValue(context, [0, 0, 0, 0, 0, 0.004])
+    state = LIMITS.initial_state()
+    state[safety.MODE], state[safety.PENETRATION_RATE] = safety.RETRACT, -0.002
+    context.SetDiscreteState(state)
+    held = supervisor.GetOutputPort("applied_command").Eval(context)[0]
+    assert held == safety.axis_command(LIMITS, safety.RETRACT, 0.7, -0.002, 10.0)
+    assert held != safety.axis_command(LIMITS, safety.RETRACT, 0.7, -0.004, 10.0)
+    updated = supervisor.EvalUniquePeriodicDiscreteUpdate(context).value()
+    assert updated[safety.PENETRATION_RATE] == -0.004  # the tool's rate now, for the next period
+
+
+def test_the_sampled_command_and_torque_are_computed_once_a_sample(monkeypatch):
+    # Nothing upstream of the law's held torque depends on the arm's integrator stages.
+    calls = []
+    calculate = SafetySupervisor._calc_applied_command
+    monkeypatch.setattr(
+        SafetySupervisor,
+        "_calc_applied_command",
+        lambda self, context, output: (
+            calls.append(context.get_time()) or calculate(self, context, output)
+        ),
+    )
+    scenario = preset("heart")
+    apply_controller(scenario, "aob_feedforward")
+    scenario.duration, scenario.metrics_start = 0.05, 0.01
+    simulate(scenario)
+    samples = round(scenario.duration / T) + 1
+    # Once after each update, and once for the update itself (which reads the state before).
+    assert len(calls) <= 2 * samples

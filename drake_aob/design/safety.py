@@ -60,8 +60,9 @@ MISSING, STALE, RATE, INNOVATION, OVER_LIMIT, CONTACT_LOST = 1, 2, 3, 4, 5, 6
     RELEASED,
     OVER_COUNT,
     LAST_GOOD_TIME,
-) = range(11)
-NUM_STATES = 11
+    PENETRATION_RATE,
+) = range(12)
+NUM_STATES = 12
 
 
 @dataclass(frozen=True)
@@ -295,6 +296,9 @@ def supervise(
             new[LOW_SINCE] = -math.inf
             switch(ENGAGED)
     new[MODE] = mode
+    # The speed loop of a mode other than engaged holds the rate it read for the period, as
+    # the command does: a 1 kHz supervisor samples the tool as it samples the force.
+    new[PENETRATION_RATE] = penetration_rate
     return new, safe, axis_command(limits, mode, command, penetration_rate, velocity_gain)
 
 

@@ -25,10 +25,8 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import (
-    Adder,
     ConstantVectorSource,
     FirstOrderLowPassFilter,
-    Gain,
     LogVectorOutput,
     VectorLogSink,
 )
@@ -86,6 +84,7 @@ from drake_aob.systems.rates import (
     TrueHeartRate,
 )
 from drake_aob.systems.safety_supervisor import SafetySupervisor
+from drake_aob.systems.signals import SignedSum
 from drake_aob.systems.stiffness_estimator import StiffnessEstimatorSystem
 from drake_aob.systems.surface_contact import SurfaceContactForce, SurfacePoseSource
 from drake_aob.systems.symbolic_tissue_contact import (
@@ -814,7 +813,7 @@ def add_controller_half(
             )
             consume(force, feedforward.GetInputPort("measured_force"))
             inputs["tool_tip_state"].append(feedforward.GetInputPort("tool_tip_state"))
-            total = builder.AddNamedSystem("applied_control", Adder(2, 1))
+            total = builder.AddNamedSystem("applied_control", SignedSum([1, 1]))
             connect(applied, total.get_input_port(0))
             connect(feedforward.GetOutputPort("feedforward"), total.get_input_port(1))
             applied = total.get_output_port()
@@ -841,11 +840,9 @@ def add_controller_half(
         ]:
             own = osc.GetOutputPort("applied_command")
             if config.feedforward.enabled:
-                less = builder.AddNamedSystem("applied_less_feedforward", Adder(2, 1))
-                negate = builder.AddNamedSystem("negated_feedforward", Gain(-1.0, 1))
-                connect(feedforward.GetOutputPort("feedforward"), negate.get_input_port())
+                less = builder.AddNamedSystem("applied_less_feedforward", SignedSum([1, -1]))
                 connect(own, less.get_input_port(0))
-                connect(negate.get_output_port(), less.get_input_port(1))
+                connect(feedforward.GetOutputPort("feedforward"), less.get_input_port(1))
                 own = less.get_output_port()
             connect(own, controller.GetInputPort("applied_control"))
         if retune is not None:

@@ -9,6 +9,7 @@ from drake_aob.design.safety import (
     FAULT,
     HOLD,
     MODE,
+    PENETRATION_RATE,
     SafetyLimits,
     axis_command,
     safe_force,
@@ -22,7 +23,8 @@ class SafetySupervisor(LeafSystem):
     Runs :func:`drake_aob.design.safety.supervise` every sample. The force it passes to the
     controller and the operational-space law never carries a bad sample (it is the
     controller's prediction there), and the command it passes to the axis is the controller's
-    while engaged, its own hold, retract or approach speed loop otherwise.
+    while engaged, its own hold, retract or approach speed loop otherwise, on the tool's rate
+    sampled at the update (a sampled-data loop, as on the robot).
 
     Input ports:   measured_force (N, the raw reading), command (m/s^2, the controller's,
                    feed-forward included), force_prediction (N, the controller's one-step
@@ -72,7 +74,9 @@ class SafetySupervisor(LeafSystem):
             "applied_command",
             1,
             self._calc_applied_command,
-            prerequisites_of_calc=state | {self._command.ticket(), self._tool.ticket()},
+            # The tool's rate sampled at the update, not now: between samples the integrator's
+            # stages do not re-evaluate the command (nor the arm's torque that reads it).
+            prerequisites_of_calc=state | {self._command.ticket()},
         )
         self.DeclareVectorOutputPort(
             "in_contact", 1, self._calc_in_contact, prerequisites_of_calc=state
@@ -107,14 +111,14 @@ class SafetySupervisor(LeafSystem):
 
     def _calc_applied_command(self, context, output):
         # The mode decided at the last update holds until the next.
-        mode = int(context.get_discrete_state_vector().GetAtIndex(MODE))
+        state = context.get_discrete_state_vector()
         output.SetAtIndex(
             0,
             axis_command(
                 self.limits,
-                mode,
+                int(state.GetAtIndex(MODE)),
                 self._command.Eval(context)[0],
-                -self._tool.Eval(context)[5],
+                state.GetAtIndex(PENETRATION_RATE),
                 self.velocity_gain,
             ),
         )
