@@ -308,9 +308,6 @@ WORLD_Z = np.array([0.0, 0.0, 1.0])
 # float and AutoDiffXd only, as the 3-DOF law; one implementation (numpy arrays) for both.
 @TemplateSystem.define("RedundantOperationalSpaceController_", T_list=[float, AutoDiffXd])
 def RedundantOperationalSpaceController_(T):
-    # numpy's inverse takes floats only; Drake's takes AutoDiffXd matrices.
-    inverse = np.linalg.inv if T is float else drake_inverse
-
     class Impl(LeafSystem_[T]):
         """The operational-space law of :class:`OperationalSpaceController` on an arm with
         n >= 6 joints: the tool tip's position and the probe's orientation as tasks, a
@@ -488,7 +485,7 @@ def RedundantOperationalSpaceController_(T):
             z_D = -normal
             x_D = self._x_reference - (self._x_reference @ z_D) * z_D
             x_D = x_D / np.sqrt(x_D @ x_D)
-            R_WD = np.column_stack([x_D, _cross(z_D, x_D), z_D])
+            R_WD = np.array([x_D, _cross(z_D, x_D), z_D]).T
             # (x_E x x_D + y_E x y_D + z_E x z_D) / 2, as the vee of a skew matrix.
             P = R_WD @ R_WE.T
             rotation_error = 0.5 * np.array(
@@ -503,9 +500,9 @@ def RedundantOperationalSpaceController_(T):
                 command_direction = np.concatenate([np.zeros(3), -normal])
             else:
                 command_direction = np.zeros(6)
-            M_inverse = inverse(M)
+            M_inverse = drake_inverse(M)
             J_M_inverse = J @ M_inverse
-            Lambda = inverse(J_M_inverse @ J.T)
+            Lambda = drake_inverse(J_M_inverse @ J.T)
             JT_Lambda = J.T @ Lambda
             task = JT_Lambda @ (np.concatenate([alpha, a]) - bias)
             kp_q, kd_q = self.posture_gains
