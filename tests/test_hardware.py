@@ -26,13 +26,20 @@ from drake import (
     lcmt_panda_command,
     lcmt_panda_status,
 )
+from pydrake.common.value import AbstractValue
 from pydrake.lcm import DrakeLcm
+from pydrake.systems.framework import BasicVector
 
 from drake_aob.design.safety import HOLD, MODES
 from drake_aob.errors import InvalidParameterError
 from drake_aob.hardware.lcmlog import CONTROLLER_CHANNEL, read_controller_trace, read_lcm_log
 from drake_aob.hardware.link import FaultyLink, parse_link_fault
-from drake_aob.hardware.messages import iiwa_status_message, message_utime, restamped
+from drake_aob.hardware.messages import (
+    ForceTorqueSerializer,
+    iiwa_status_message,
+    message_utime,
+    restamped,
+)
 from drake_aob.hardware.processes import Channels, simulate_lockstep
 from drake_aob.hardware.realtime import HOLD_TIME, build_controller_process, run_controller
 from drake_aob.hardware.robots import robot_driver
@@ -89,17 +96,22 @@ def test_lockstep_dropped_status_makes_the_supervisor_hold():
     assert MODES[int(status[0, -1])] == "engaged"  # back once the link is fresh
 
 
+def fix_reading(watchdog, context, force: float, stamp: float) -> None:
+    """Fix the watchdog's force reading as a subscriber's [fz (N); timestamp (s)]."""
+    reading = AbstractValue.Make(BasicVector([force, stamp]))
+    watchdog.GetInputPort("force_torque_reading").FixValue(context, reading)
+
+
 def watchdog_outputs(status_stamps, force_stamps, stale_after=5e-3):
     """The watchdog's (force, link_status) at each 1 ms sample for the given stamp series."""
     watchdog = LinkWatchdog(1e-3, stale_after)
     context = watchdog.CreateDefaultContext()
-    watchdog.GetInputPort("measured_force").FixValue(context, [1.5])
     watchdog.GetInputPort("shutdown").FixValue(context, [0.0])
     outputs = []
     for k, (status, force) in enumerate(zip(status_stamps, force_stamps, strict=True)):
         context.SetTime(k * 1e-3)
         watchdog.GetInputPort("status_time").FixValue(context, [status])
-        watchdog.GetInputPort("force_time").FixValue(context, [force])
+        fix_reading(watchdog, context, 1.5, force)
         outputs.append(
             (
                 watchdog.GetOutputPort("measured_force").Eval(context)[0],
@@ -133,8 +145,8 @@ def test_watchdog_refuses_out_of_order_stamps():
 def test_watchdog_shutdown_makes_the_reading_nan():
     watchdog = LinkWatchdog()
     context = watchdog.CreateDefaultContext()
-    for name, value in (("measured_force", 2.0), ("status_time", 1.0), ("force_time", 1.0)):
-        watchdog.GetInputPort(name).FixValue(context, [value])
+    fix_reading(watchdog, context, 2.0, 1.0)
+    watchdog.GetInputPort("status_time").FixValue(context, [1.0])
     watchdog.GetInputPort("shutdown").FixValue(context, [0.0])
     assert watchdog.GetOutputPort("measured_force").Eval(context)[0] == 2.0
     watchdog.GetInputPort("shutdown").FixValue(context, [1.0])
@@ -252,6 +264,23 @@ def test_run_refuses_an_existing_log(run_cli, tmp_path):
         "run", "--robot", "probe_arm", "--lcm", "memq://", "--log", str(existing)
     )
     assert code == 2 and "--overwrite" in err and existing.read_bytes() == b"kept"
+
+
+def test_force_reading_decodes_as_the_generated_decoder():
+    serializer = ForceTorqueSerializer()
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        message = lcmt_force_torque()
+        message.timestamp = int(rng.integers(0, 2**62))
+        message.fx, message.fy, message.fz, message.tx, message.ty, message.tz = (
+            rng.standard_normal(6) * 100.0
+        ).tolist()
+        value = serializer.CreateDefaultValue()
+        serializer.Deserialize(message.encode(), value)
+        decoded = lcmt_force_torque.decode(message.encode())
+        assert value.get_value().get_value().tolist() == [decoded.fz, decoded.timestamp * 1e-6]
+    with pytest.raises(ValueError, match="lcmt_force_torque"):
+        serializer.Deserialize(iiwa_status_message(np.zeros(3), 1), value)
 
 
 def test_restamping_replaces_only_the_utime():

@@ -50,6 +50,13 @@ class Clock(LeafSystem):
 READING_SIZE = 2
 
 
+#: An encoded ``lcmt_force_torque``: its 8-byte fingerprint, then ``timestamp`` (int64) and
+#: fx, fy, fz, tx, ty, tz (doubles), big-endian.
+_FINGERPRINT_SIZE = 8
+_FORCE_TORQUE_FINGERPRINT = lcmt_force_torque._get_packed_fingerprint()
+_FORCE_TORQUE_FIELDS = struct.Struct(">q16xd")  # timestamp and fz
+
+
 class ForceTorqueSerializer(SerializerInterface):
     """``lcmt_force_torque`` on the wire, a ``BasicVector`` [fz (N); timestamp (s)] in the
     Diagram (for ``LcmSubscriberSystem`` / ``LcmPublisherSystem``).
@@ -70,8 +77,12 @@ class ForceTorqueSerializer(SerializerInterface):
         return AbstractValue.Make(BasicVector(READING_SIZE))
 
     def Deserialize(self, buffer: bytes, abstract_value: AbstractValue) -> None:
-        message = lcmt_force_torque.decode(buffer)
-        abstract_value.get_mutable_value().SetFromVector([message.fz, message.timestamp * 1e-6])
+        # The two fields read straight from the bytes: the generated decoder builds the whole
+        # message in Python, several times the cost, once a cycle.
+        if buffer[:_FINGERPRINT_SIZE] != _FORCE_TORQUE_FINGERPRINT:
+            raise ValueError("not an lcmt_force_torque message (its fingerprint differs)")
+        timestamp, fz = _FORCE_TORQUE_FIELDS.unpack_from(buffer, _FINGERPRINT_SIZE)
+        abstract_value.get_mutable_value().SetFromVector([fz, timestamp * 1e-6])
 
     def Serialize(self, abstract_value: AbstractValue) -> bytes:
         force, stamp = abstract_value.get_value().get_value()
@@ -104,8 +115,9 @@ class ForceTorqueSender(LeafSystem):
 
 
 class ReadingReceiver(LeafSystem):
-    """A subscriber's ``BasicVector`` reading (:class:`ForceTorqueSerializer`,
-    :class:`UtimeSerializer`) as vector ports of one entry each.
+    """A subscriber's ``BasicVector`` reading (:class:`UtimeSerializer`) as vector ports of
+    one entry each (the controller's watchdog reads a :class:`ForceTorqueSerializer`'s
+    reading itself).
 
     Before the first message every entry is zero (the watchdog counts no sample).
 
@@ -132,15 +144,6 @@ class ReadingReceiver(LeafSystem):
                 ),
                 prerequisites_of_calc=depends,
             )
-
-
-def ForceTorqueReceiver() -> ReadingReceiver:
-    """The reading of a subscriber with a :class:`ForceTorqueSerializer`.
-
-    Input ports:   force_torque_reading (abstract: BasicVector [fz; timestamp])
-    Output ports:  measured_force (N), time_measured (s: the message's ``timestamp``)
-    """
-    return ReadingReceiver("force_torque_reading", ("measured_force", "time_measured"))
 
 
 #: An encoded message of the drivers' types (lcmt_iiwa_*, lcmt_panda_*) starts with its 8-byte

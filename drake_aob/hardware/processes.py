@@ -10,7 +10,7 @@ ports, so that the simulated and the hardware loops are one code path::
                       lcmt_iiwa_command --> IiwaCommandReceiver --> DriverGravity(add)
                           --joint_torque--> plant half
     controller side:  lcmt_iiwa_status --> IiwaStatusReceiver --> arm_state, ToolTipKinematics
-                      lcmt_force_torque --> ForceTorqueReceiver --> LinkWatchdog --> measured_force
+                      lcmt_force_torque --> LinkWatchdog --> measured_force
                       controller half --joint_torque--> DriverGravity(remove)
                           --> IiwaCommandSender (position and torque) --> lcmt_iiwa_command
 
@@ -59,7 +59,6 @@ from drake_aob.hardware.link import FaultyLink, LinkFault
 from drake_aob.hardware.messages import (
     Clock,
     DriverGravity,
-    ForceTorqueReceiver,
     ForceTorqueSender,
     ForceTorqueSerializer,
     ReadingReceiver,
@@ -114,7 +113,8 @@ class ControllerSide:
         arm_model: the plant its law computes with.
         systems: the LCM-side systems by key ("status_receiver", "status_time" (its
             ``time_measured`` port: the status's stamp), "tool_tip_kinematics",
-            "force_receiver", "watchdog", "shutdown", "command_publisher").
+            "force_subscriber" (its output: the reading, a BasicVector [fz (N); timestamp
+            (s)]), "watchdog", "shutdown", "command_publisher").
     """
 
     controller: ControllerHalf
@@ -177,12 +177,10 @@ def add_controller_side(
     force_subscriber = add(
         "force_subscriber", LcmSubscriberSystem(channels.force, ForceTorqueSerializer(), lcm)
     )
-    systems["force_receiver"] = force = add("force_receiver", ForceTorqueReceiver())
-    connect(force_subscriber.get_output_port(), force.get_input_port())
+    systems["force_subscriber"] = force_subscriber
     systems["watchdog"] = watchdog = add("link_watchdog", LinkWatchdog(T, stale_after))
     systems["shutdown"] = shutdown = add("shutdown_request", ConstantVectorSource([0.0]))
-    connect(force.GetOutputPort("measured_force"), watchdog.GetInputPort("measured_force"))
-    connect(force.GetOutputPort("time_measured"), watchdog.GetInputPort("force_time"))
+    connect(force_subscriber.get_output_port(), watchdog.GetInputPort("force_torque_reading"))
     connect(status.time.GetOutputPort("time_measured"), watchdog.GetInputPort("status_time"))
     connect(shutdown.get_output_port(), watchdog.GetInputPort("shutdown"))
     sources = {

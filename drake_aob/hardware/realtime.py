@@ -26,7 +26,7 @@ from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_panda_command, lcmt_
 from pydrake.lcm import DrakeLcm
 from pydrake.manipulation import PandaControlMode
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import BasicVector, DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem
 from pydrake.systems.primitives import LogVectorOutput
 
@@ -315,10 +315,11 @@ def _step(simulator: Simulator, side: ControllerSide, time: float) -> None:
 
 def _trace_ports(side: ControllerSide, context) -> list[tuple[Any, Any, int] | None]:
     """(port, its system's context, the entry) of each of :data:`TRACE_SIGNALS` but the
-    desired force; None where the controller has no such system (no AOB: no active state)."""
+    desired force (the force: the subscriber's reading as received); None where the
+    controller has no such system (no AOB: no active state)."""
     systems, half = side.systems, side.controller.systems
     sources = (
-        (systems["force_receiver"], "measured_force", 0),
+        (systems["force_subscriber"], None, 0),
         (half.get("controller"), "control", 0),
         (half.get("aob"), "active_state", 0),
         (systems["tool_tip_kinematics"], "tool_tip_state", 2),
@@ -327,15 +328,24 @@ def _trace_ports(side: ControllerSide, context) -> list[tuple[Any, Any, int] | N
     return [
         None
         if system is None
-        else (system.GetOutputPort(name), system.GetMyContextFromRoot(context), index)
+        else (
+            system.get_output_port() if name is None else system.GetOutputPort(name),
+            system.GetMyContextFromRoot(context),
+            index,
+        )
         for system, name, index in sources
     ]
+
+
+def _entry(value, index: int) -> float:
+    """An entry of a vector port's value, or of an abstract port's BasicVector."""
+    return float(value.GetAtIndex(index) if isinstance(value, BasicVector) else value[index])
 
 
 def _trace(ports: list[tuple[Any, Any, int] | None], desired: float) -> list[float]:
     """One cycle's :data:`TRACE_SIGNALS`."""
     force, control, active, height, mode = (
-        math.nan if entry is None else float(entry[0].Eval(entry[1])[entry[2]]) for entry in ports
+        math.nan if entry is None else _entry(entry[0].Eval(entry[1]), entry[2]) for entry in ports
     )
     return [force, desired, control, active, height, mode]
 
@@ -351,12 +361,12 @@ def _control(process, duration, retract_time, report, status, arrivals, writer=N
     receiver = side.systems["status_time"]
     watchdog = side.systems["watchdog"]
     supervisor = side.controller.systems["supervisor"]
-    force = side.systems["force_receiver"]
+    force = side.systems["force_subscriber"]
     ports = {
         "status_time": (receiver.GetOutputPort("time_measured"), receiver),
         "link": (watchdog.GetOutputPort("link_status"), watchdog),
         "supervisor": (supervisor.GetOutputPort("status"), supervisor),
-        "force": (force.GetOutputPort("measured_force"), force),
+        "force": (force.get_output_port(), force),
     }
     contexts = {key: system.GetMyContextFromRoot(context) for key, (_, system) in ports.items()}
     trace_ports = _trace_ports(side, context) if writer is not None else None
@@ -393,7 +403,7 @@ def _control(process, duration, retract_time, report, status, arrivals, writer=N
         if stamp not in answered:
             answered.add(stamp)
             report.latency.append(time.time() - stamp)
-        reading = ports["force"][0].Eval(contexts["force"])[0]
+        reading = ports["force"][0].Eval(contexts["force"]).GetAtIndex(0)
         if math.isfinite(reading):
             report.max_force = (
                 reading if math.isnan(report.max_force) else max(report.max_force, reading)

@@ -15,9 +15,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_aob.errors import require_positive
+from drake_aob.hardware.messages import READING_SIZE
 
 #: State layout.
 (
@@ -36,8 +38,9 @@ NUM_STATES = 8
 class LinkWatchdog(LeafSystem):
     """Passes the force reading on while both links are fresh, NaN otherwise.
 
-    Input ports:   measured_force (N, as received), status_time (s, the status's stamp),
-                   force_time (s, the reading's stamp), shutdown (1: retract and stop)
+    Input ports:   force_torque_reading (abstract: BasicVector [fz (N); timestamp (s)], a
+                   subscriber's with a ForceTorqueSerializer), status_time (s, the status's
+                   stamp), shutdown (1: retract and stop)
     Output ports:  measured_force (N, NaN while a link is stale or at shutdown),
                    link_status [stale (1/0); stale events; out-of-order samples; longest gap
                    without a new sample (s)]
@@ -52,9 +55,12 @@ class LinkWatchdog(LeafSystem):
         super().__init__()
         self.sample_period = require_positive("sample_period", sample_period, "s")
         self.stale_after = require_positive("--stale-after", stale_after, "s")
-        self._force = self.DeclareVectorInputPort("measured_force", 1)
+        # The subscriber's reading itself, not a receiver's vector ports: a Python system
+        # less in the 1 ms cycle (each costs its callbacks and port evaluations).
+        self._reading = self.DeclareAbstractInputPort(
+            "force_torque_reading", AbstractValue.Make(BasicVector(READING_SIZE))
+        )
         self._status_time = self.DeclareVectorInputPort("status_time", 1)
-        self._force_time = self.DeclareVectorInputPort("force_time", 1)
         self._shutdown = self.DeclareVectorInputPort("shutdown", 1)
         # Both links count as fresh at t = 0: the process starts on the first status and force
         # (``run`` waits for them). Stamps are positive (microseconds of the epoch on a real
@@ -67,7 +73,7 @@ class LinkWatchdog(LeafSystem):
             "measured_force",
             1,
             self._calc_force,
-            prerequisites_of_calc=state | {self._force.ticket(), self._shutdown.ticket()},
+            prerequisites_of_calc=state | {self._reading.ticket(), self._shutdown.ticket()},
         )
         self.DeclareVectorOutputPort(
             "link_status", 4, self._calc_status, prerequisites_of_calc=state
@@ -78,7 +84,7 @@ class LinkWatchdog(LeafSystem):
         now = context.get_time()
         for stamp, last, seen in (
             (self._status_time.Eval(context)[0], LAST_STATUS, STATUS_SEEN),
-            (self._force_time.Eval(context)[0], LAST_FORCE, FORCE_SEEN),
+            (self._reading.Eval(context).GetAtIndex(1), LAST_FORCE, FORCE_SEEN),
         ):
             if stamp > x[last]:
                 if x[last] > 0.0:
@@ -95,7 +101,7 @@ class LinkWatchdog(LeafSystem):
     def _calc_force(self, context, output):
         x = context.get_discrete_state_vector()
         bad = x.GetAtIndex(STALE) or self._shutdown.Eval(context)[0]
-        output.SetAtIndex(0, math.nan if bad else self._force.Eval(context)[0])
+        output.SetAtIndex(0, math.nan if bad else self._reading.Eval(context).GetAtIndex(0))
 
     def _calc_status(self, context, output: BasicVector):
         x = context.get_discrete_state_vector()
