@@ -12,9 +12,8 @@ import math
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
-from pydrake.common.value import AbstractValue
 from pydrake.math import inv as drake_inverse
-from pydrake.systems.framework import LeafSystem_, ValueProducer
+from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from drake_aob.errors import InvalidParameterError, require_non_negative
@@ -181,18 +180,11 @@ def OperationalSpaceController_(T):
                 # The held law depends on the state it sampled and the command, not on the arm
                 # state now: integrator stages between samples do not re-evaluate it.
                 depends = command | {self.xd_ticket()}
-            # The torque and the command applied in one evaluation, shared by both outputs.
-            self._held = self.DeclareCacheEntry(
-                "held torque and applied command",
-                ValueProducer(allocate=lambda: AbstractValue.Make(()), calc=self._calc_held),
-                depends,
-            )
-            held = {self._held.ticket()}
             self.DeclareVectorOutputPort(
-                "joint_torque", nv, self._calc_joint_torque, prerequisites_of_calc=held
+                "joint_torque", nv, self._calc_joint_torque, prerequisites_of_calc=depends
             )
             self.DeclareVectorOutputPort(
-                "applied_command", 1, self._calc_applied_command, prerequisites_of_calc=held
+                "applied_command", 1, self._calc_applied_command, prerequisites_of_calc=depends
             )
 
         def _construct_copy(self, other, converter=None):
@@ -267,7 +259,7 @@ def OperationalSpaceController_(T):
                 self._held_law(self._arm_state.Eval(context), self._measured_force.Eval(context)[0])
             )
 
-        def _calc_held(self, context, value):
+        def _held(self, context):
             """``(tau, u)``: the held torque and the command applied (the law continuous: the
             torque now, unclamped)."""
             (command,) = self._force_command.Eval(context).tolist()
@@ -275,19 +267,17 @@ def OperationalSpaceController_(T):
                 tau_0, b = self.affine_law(
                     self._arm_state.Eval(context), self._measured_force.Eval(context)[0]
                 )
-                value.set_value((tau_0 + b * command, command))
-                return
-            # Python floats: the scalar arithmetic is several times faster on them.
+                return tau_0 + b * command, command
+            # Python floats: this runs for every consumer of the torque and the command.
             held = context.get_discrete_state_vector().get_value().tolist()
             applied = min(max(command, held[6]), held[7])
-            torque = [held[joint] + held[3 + joint] * applied for joint in range(3)]
-            value.set_value((torque, applied))
+            return [held[joint] + held[3 + joint] * applied for joint in range(3)], applied
 
         def _calc_joint_torque(self, context, output):
-            output.SetFromVector(self._held.Eval(context)[0])
+            output.SetFromVector(self._held(context)[0])
 
         def _calc_applied_command(self, context, output):
-            output.SetAtIndex(0, self._held.Eval(context)[1])
+            output.SetAtIndex(0, self._held(context)[1])
 
         def initial_state(self, arm_state, measured_force: float = 0.0) -> np.ndarray:
             """The held law for a context that starts at ``arm_state``."""
@@ -419,18 +409,11 @@ def RedundantOperationalSpaceController_(T):
                 self.DeclareDiscreteState(2 * nv + 4)
                 self.DeclarePeriodicDiscreteUpdateEvent(update_period, 0.0, self._update_torque)
                 depends = command | {self.xd_ticket()}
-            # The torque and the command applied in one evaluation, shared by both outputs.
-            self._held = self.DeclareCacheEntry(
-                "held torque and applied command",
-                ValueProducer(allocate=lambda: AbstractValue.Make(()), calc=self._calc_held),
-                depends,
-            )
-            held = {self._held.ticket()}
             self.DeclareVectorOutputPort(
-                "joint_torque", nv, self._calc_joint_torque, prerequisites_of_calc=held
+                "joint_torque", nv, self._calc_joint_torque, prerequisites_of_calc=depends
             )
             self.DeclareVectorOutputPort(
-                "applied_command", 1, self._calc_applied_command, prerequisites_of_calc=held
+                "applied_command", 1, self._calc_applied_command, prerequisites_of_calc=depends
             )
             for index, name in enumerate(("orientation_error", "null_space_drift")):
                 self.DeclareVectorOutputPort(
@@ -544,9 +527,7 @@ def RedundantOperationalSpaceController_(T):
                 )
             )
 
-        def _calc_held(self, context, value):
-            """``(tau, u)``: the held torque and the command applied (the law continuous: the
-            torque now, unclamped)."""
+        def _held(self, context):
             (command,) = self._force_command.Eval(context)
             if self.update_period is None:
                 tau_0, b = self.affine_law(
@@ -554,18 +535,17 @@ def RedundantOperationalSpaceController_(T):
                     self._measured_force.Eval(context)[0],
                     self._normal(context),
                 )
-                value.set_value((tau_0 + b * command, command))
-                return
+                return tau_0 + b * command, command
             held = context.get_discrete_state_vector().get_value()
             nv = self._kinematics.num_positions
             applied = min(max(command, held[2 * nv]), held[2 * nv + 1])
-            value.set_value((held[:nv] + held[nv : 2 * nv] * applied, applied))
+            return held[:nv] + held[nv : 2 * nv] * applied, applied
 
         def _calc_joint_torque(self, context, output):
-            output.SetFromVector(self._held.Eval(context)[0])
+            output.SetFromVector(self._held(context)[0])
 
         def _calc_applied_command(self, context, output):
-            output.SetAtIndex(0, self._held.Eval(context)[1])
+            output.SetAtIndex(0, self._held(context)[1])
 
         def _monitored(self, context):
             """``[orientation error, null-space drift]`` (rad), sampled or, continuous, now."""
