@@ -304,7 +304,7 @@ class ArmKinematics:
             X_WE.rotation().matrix(),
             X_WE.translation(),
             jacobian,
-            np.concatenate([bias.rotational(), bias.translational()]),
+            bias.get_coeffs(),  # [rotational; translational]
             plant.CalcMassMatrix(context),
             tau_bias,
         )

@@ -394,6 +394,8 @@ def RedundantOperationalSpaceController_(T):
                 .rotation()
                 .matrix()[:, 0]
             )
+            # The frame of the unconnected normal, computed once (the law's every sample).
+            self._world_z_frame = self._desired_frame(WORLD_Z)
             self._arm_state = self.DeclareVectorInputPort("arm_state", plant.num_multibody_states())
             self._force_command = self.DeclareVectorInputPort("force_command", 1)
             self._measured_force = self.DeclareVectorInputPort("measured_force", 1)
@@ -441,6 +443,18 @@ def RedundantOperationalSpaceController_(T):
                 converter=converter,
             )
 
+        def _desired_frame(self, normal):
+            """``(R_WD, command_direction)`` for the surface normal ``normal``: the desired
+            frame D (z_D into the tissue, x_D the held roll reference) and the spatial
+            acceleration per unit command (``n . a = -u``; none in position mode)."""
+            z_D = -normal
+            x_D = self._x_reference - (self._x_reference @ z_D) * z_D
+            x_D = x_D / np.sqrt(x_D @ x_D)
+            R_WD = np.array([x_D, _cross(z_D, x_D), z_D]).T
+            if self.axis_mode == "force":
+                return R_WD, np.concatenate([np.zeros(3), z_D])
+            return R_WD, np.zeros(6)
+
         def _normal(self, context):
             if not self._surface_normal.HasValue(context):
                 return WORLD_Z
@@ -464,11 +478,9 @@ def RedundantOperationalSpaceController_(T):
             twist = J @ v
             omega, tip_velocity = twist[:3], twist[3:]
             kp, kd = self.position_gain, self.damping_gain
-            # The desired frame D: z_D into the tissue, x_D the held roll reference.
-            z_D = -normal
-            x_D = self._x_reference - (self._x_reference @ z_D) * z_D
-            x_D = x_D / np.sqrt(x_D @ x_D)
-            R_WD = np.array([x_D, _cross(z_D, x_D), z_D]).T
+            R_WD, command_direction = (
+                self._world_z_frame if normal is WORLD_Z else self._desired_frame(normal)
+            )
             # (x_E x x_D + y_E x y_D + z_E x z_D) / 2, as the vee of a skew matrix.
             P = R_WD @ R_WE.T
             rotation_error = 0.5 * np.array(
@@ -479,10 +491,6 @@ def RedundantOperationalSpaceController_(T):
             if self.axis_mode == "force":
                 along = -self.velocity_gain * (normal @ tip_velocity) - normal @ a
                 a = a + along * normal
-                # The command enters as n . a = -u.
-                command_direction = np.concatenate([np.zeros(3), -normal])
-            else:
-                command_direction = np.zeros(6)
             M_inverse = drake_inverse(M)
             J_M_inverse = J @ M_inverse
             Lambda = drake_inverse(J_M_inverse @ J.T)
