@@ -11,21 +11,27 @@ each cycle is the ``Simulator.AdvanceTo`` that ``run`` makes: the bus polled, th
 decoded, the watchdog, the supervisor, the AOB, the operational-space law and the command's
 encoding and publication. Prints per robot the median, p99 and max of the cycle (us), and of
 the law's update alone (the same law called on the same inputs). ``--profile`` writes a
-cProfile of the cycles of the last robot.
+cProfile of the cycles of the last robot. ``--breakdown`` prints, per robot, each Python
+callback's exclusive CPU time per cycle (its own work and the C++ of the port evaluations it
+makes, less the Python callbacks those ran) and what is left: Drake's step, the C++ systems
+and the crossings between them (the timing adds about 6 us a callback: use the cycle figures
+of a run without it).
 """
 
 from __future__ import annotations
 
 import argparse
 import cProfile
+import functools
 import sys
 import time
+from collections import Counter
 
 import numpy as np
 from drake import lcmt_force_torque
 from pydrake.lcm import DrakeLcm
 
-from drake_aob.hardware.messages import iiwa_status_message
+from drake_aob.hardware.messages import ForceTorqueSerializer, iiwa_status_message
 from drake_aob.hardware.processes import Channels
 from drake_aob.hardware.realtime import build_controller_process
 from drake_aob.hardware.robots import robot_driver
@@ -41,13 +47,67 @@ def force_message(force: float, utime: int) -> bytes:
     return message.encode()
 
 
-def measure(robot: str, cycles: int, profile: cProfile.Profile | None) -> dict[str, float]:
+class CallbackTimes:
+    """Exclusive CPU time of the Python callbacks (``_calc_*``, ``_update*``, ``Deserialize``)
+    of the project's systems, while :attr:`enabled`."""
+
+    def __init__(self) -> None:
+        self.seconds: Counter[str] = Counter()
+        self.calls: Counter[str] = Counter()
+        self.enabled = False
+        self._inner: list[float] = []  # time of the nested callbacks, per level
+
+    def wrap_classes(self, diagram) -> None:
+        """Wrap the callbacks of the classes of ``diagram``'s Python systems (then build the
+        Diagram again: a system binds its callbacks when it is constructed)."""
+        classes = {type(system) for system in diagram.GetSystems()}
+        classes = {c for c in classes if c.__module__.startswith("drake_aob")}
+        for cls in classes | {ForceTorqueSerializer}:
+            for name, function in list(vars(cls).items()):
+                if callable(function) and (
+                    name.startswith(("_calc", "_update")) or name == "Deserialize"
+                ):
+                    setattr(cls, name, self._timed(f"{cls.__name__}.{name}", function))
+
+    def _timed(self, label: str, function):
+        @functools.wraps(function)
+        def timed(*args, **kwargs):
+            if not self.enabled:
+                return function(*args, **kwargs)
+            begin = time.thread_time()
+            self._inner.append(0.0)
+            try:
+                return function(*args, **kwargs)
+            finally:
+                spent = time.thread_time() - begin
+                self.seconds[label] += spent - self._inner.pop()
+                self.calls[label] += 1
+                if self._inner:
+                    self._inner[-1] += spent
+
+        return timed
+
+
+def controller_process(robot: str):
+    """The breathing scenario's ``run`` Diagram for ``robot``, on its own ``memq://`` bus."""
     scenario = preset("breathing")
     scenario.arm.model = robot
     driver = robot_driver(robot)
     lcm = DrakeLcm("memq://")
     channels = Channels.of(driver)
-    process = build_controller_process(scenario, driver, lcm, channels)
+    return build_controller_process(scenario, driver, lcm, channels)
+
+
+def measure(
+    robot: str,
+    cycles: int,
+    profile: cProfile.Profile | None,
+    callbacks: CallbackTimes | None = None,
+) -> dict[str, float]:
+    if callbacks is not None:
+        callbacks.wrap_classes(controller_process(robot).simulator.get_system())
+    process = controller_process(robot)
+    scenario, lcm, channels = process.scenario, process.lcm, process.channels
     _, p_WoEo_W = initial_contact(scenario, simulated_tissue(scenario))
     model = arm_model(robot, scenario.arm.tool_frame)
     positions = start_pose(process.side.arm_model, model, p_WoEo_W)
@@ -71,11 +131,15 @@ def measure(robot: str, cycles: int, profile: cProfile.Profile | None) -> dict[s
         lcm.Publish(channels.force, force_message(force[k], stamp))
         if profile is not None:
             profile.enable()
+        if callbacks is not None:
+            callbacks.enabled = k > 100  # as the figures: the first 100 cycles left out
         begin = time.thread_time()
         simulator.AdvanceTo(k * T)
         times.append(time.thread_time() - begin)
         if profile is not None:
             profile.disable()
+    if callbacks is not None:
+        callbacks.enabled = False
     osc = process.side.controller.systems["osc"]
     law = []
     for _ in range(min(cycles, 1000)):
@@ -89,6 +153,7 @@ def measure(robot: str, cycles: int, profile: cProfile.Profile | None) -> dict[s
         "cycle_median": np.median(cycle),
         "cycle_p99": np.percentile(cycle, 99),
         "cycle_max": cycle.max(),
+        "cycle_mean": cycle.mean(),
         "law_median": np.median(update),
         "law_p99": np.percentile(update, 99),
         "supervisor_mode": mode,
@@ -100,17 +165,31 @@ def main() -> int:
     parser.add_argument("--robot", nargs="+", default=["probe_arm", "iiwa14"])
     parser.add_argument("--cycles", type=int, default=3000)
     parser.add_argument("--profile", metavar="FILE.prof")
+    parser.add_argument("--breakdown", action="store_true")
     arguments = parser.parse_args()
     for index, robot in enumerate(arguments.robot):
         last = index == len(arguments.robot) - 1
         profile = cProfile.Profile(time.thread_time) if arguments.profile and last else None
-        figures = measure(robot, arguments.cycles, profile)
+        callbacks = CallbackTimes() if arguments.breakdown else None
+        figures = measure(robot, arguments.cycles, profile, callbacks)
         print(
             f"{robot:10s} cycle us median/p99/max {figures['cycle_median']:.0f} / "
             f"{figures['cycle_p99']:.0f} / {figures['cycle_max']:.0f}; law update us "
             f"median/p99 {figures['law_median']:.0f} / {figures['law_p99']:.0f} "
             f"(supervisor mode {figures['supervisor_mode']:.0f})"
         )
+        if callbacks is not None:
+            counted = arguments.cycles - 100
+            per_cycle = {label: 1e6 * t / counted for label, t in callbacks.seconds.items()}
+            for label, us in sorted(per_cycle.items(), key=lambda item: -item[1]):
+                calls = callbacks.calls[label] / counted
+                print(f"    {label:48s} {us:7.1f} us a cycle ({calls:.1f} calls)")
+            python = sum(per_cycle.values())
+            print(
+                f"    {len(per_cycle)} Python callbacks {python:.0f} us; the rest (Drake's "
+                f"step, C++ systems, crossings) {figures['cycle_mean'] - python:.0f} us of "
+                f"the mean cycle {figures['cycle_mean']:.0f} us"
+            )
         if profile is not None:
             profile.dump_stats(arguments.profile)
     return 0
