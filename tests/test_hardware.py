@@ -30,7 +30,17 @@ from pydrake.common.value import AbstractValue
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.framework import BasicVector
 
-from drake_aob.design.safety import HOLD, MODES
+from drake_aob.design.safety import (
+    ENGAGED,
+    FAULT,
+    HOLD,
+    MISSING,
+    MODE,
+    MODES,
+    OVER_LIMIT,
+    RETRACT,
+    SafetyLimits,
+)
 from drake_aob.errors import InvalidParameterError
 from drake_aob.hardware.lcmlog import CONTROLLER_CHANNEL, read_controller_trace, read_lcm_log
 from drake_aob.hardware.link import FaultyLink, parse_link_fault
@@ -48,6 +58,7 @@ from drake_aob.scenarios.builder import initial_contact, simulated_tissue
 from drake_aob.scenarios.experiment import simulate
 from drake_aob.scenarios.scenario import preset
 from drake_aob.systems.arm import solve_tool_tip_position
+from drake_aob.systems.safety_supervisor import SafetySupervisor
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBE_ARM = robot_driver("probe_arm")
@@ -118,6 +129,8 @@ def watchdog_outputs(status_stamps, force_stamps, stale_after=5e-3):
                 watchdog.GetOutputPort("link_status").Eval(context).copy(),
             )
         )
+        # What ``run`` reads each cycle instead of the port.
+        assert watchdog.link_status(context) == outputs[-1][1].tolist()
         updated = watchdog.EvalUniquePeriodicDiscreteUpdate(context)
         context.SetDiscreteState(updated.get_vector().CopyToVector())
     return outputs
@@ -167,6 +180,18 @@ def forwarded(faults, count=200, period=1e-3):
         link.send("S", k.to_bytes(2, "big"), (k + 0.5) * period)
         link.flush((k + 0.5) * period)
     return [int.from_bytes(data, "big") for _, data in sent]
+
+
+def test_supervisor_status_read_from_the_state_is_the_status_port():
+    supervisor = SafetySupervisor(SafetyLimits(), velocity_gain=10.0)
+    context = supervisor.CreateDefaultContext()
+    for mode, fault in ((ENGAGED, 0), (HOLD, MISSING), (RETRACT, OVER_LIMIT)):
+        # Drake invalidates the outputs when the mutable state is taken, not on each write.
+        state = context.get_mutable_discrete_state_vector()
+        state.SetAtIndex(MODE, mode)
+        state.SetAtIndex(FAULT, fault)
+        port = supervisor.GetOutputPort("status").Eval(context).tolist()
+        assert supervisor.status(context) == port == [mode, fault]
 
 
 def test_faulty_link_faults():

@@ -364,11 +364,13 @@ def _control(process, duration, retract_time, report, status, arrivals, writer=N
     force = side.systems["force_subscriber"]
     ports = {
         "status_time": (receiver.GetOutputPort("time_measured"), receiver),
-        "link": (watchdog.GetOutputPort("link_status"), watchdog),
-        "supervisor": (supervisor.GetOutputPort("status"), supervisor),
         "force": (force.get_output_port(), force),
     }
     contexts = {key: system.GetMyContextFromRoot(context) for key, (_, system) in ports.items()}
+    # The watchdog's and the supervisor's status read from their states: evaluating their
+    # ports would run two Python callbacks a cycle, inside the period though after its compute.
+    watchdog_context = watchdog.GetMyContextFromRoot(context)
+    supervisor_context = supervisor.GetMyContextFromRoot(context)
     trace_ports = _trace_ports(side, context) if writer is not None else None
     desired = scenario.controller.desired_force
     previous = {"link": 0, "mode": None}
@@ -408,11 +410,11 @@ def _control(process, duration, retract_time, report, status, arrivals, writer=N
             report.max_force = (
                 reading if math.isnan(report.max_force) else max(report.max_force, reading)
             )
-        link = ports["link"][0].Eval(contexts["link"])
+        link = watchdog.link_status(watchdog_context)
         if int(link[0]) != previous["link"]:
             previous["link"] = int(link[0])
             report.events.append({"time": now, "event": "link stale" if link[0] else "link fresh"})
-        mode = ports["supervisor"][0].Eval(contexts["supervisor"])
+        mode = supervisor.status(supervisor_context)
         if int(mode[0]) != previous["mode"]:
             previous["mode"] = int(mode[0])
             report.events.append(
@@ -428,7 +430,7 @@ def _control(process, duration, retract_time, report, status, arrivals, writer=N
             stop_at = now + retract_time
         if stop_at is not None and now >= stop_at:
             break
-    link = ports["link"][0].Eval(contexts["link"])
+    link = watchdog.link_status(watchdog_context)
     report.extra.update(
         {
             "stale_events": int(link[1]),

@@ -103,8 +103,11 @@ class LinkWatchdog(LeafSystem):
         bad = x.GetAtIndex(STALE) or self._shutdown.Eval(context)[0]
         output.SetAtIndex(0, math.nan if bad else self._reading.Eval(context).GetAtIndex(0))
 
-    def _calc_status(self, context, output: BasicVector):
+    def link_status(self, context) -> list[float]:
+        """The ``link_status`` output's value in this system's ``context``, read from the
+        state without evaluating the port (which runs a Python callback each new sample)."""
         x = context.get_discrete_state_vector()
-        output.SetFromVector(
-            [x.GetAtIndex(i) for i in (STALE, STALE_EVENTS, OUT_OF_ORDER, LONGEST_GAP)]
-        )
+        return [x.GetAtIndex(i) for i in (STALE, STALE_EVENTS, OUT_OF_ORDER, LONGEST_GAP)]
+
+    def _calc_status(self, context, output: BasicVector):
+        output.SetFromVector(self.link_status(context))

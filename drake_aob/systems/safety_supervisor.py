@@ -127,9 +127,15 @@ class SafetySupervisor(LeafSystem):
         mode = int(context.get_discrete_state_vector().GetAtIndex(MODE))
         output.SetAtIndex(0, float(mode in (ENGAGED, HOLD)))
 
-    def _calc_status(self, context, output):
+    def status(self, context) -> list[float]:
+        """The ``status`` output's value [mode; last fault] in this system's ``context``, read
+        from the state without evaluating the port (which runs a Python callback each new
+        sample)."""
         state = context.get_discrete_state_vector()
-        output.SetFromVector([state.GetAtIndex(MODE), state.GetAtIndex(FAULT)])
+        return [state.GetAtIndex(MODE), state.GetAtIndex(FAULT)]
+
+    def _calc_status(self, context, output):
+        output.SetFromVector(self.status(context))
 
     def _update(self, context, discrete_state):
         new, _, _ = self._step(context)
