@@ -207,7 +207,9 @@ def add_gravity_removal(builder: DiagramBuilder, arm_model: MultibodyPlant, torq
     """The joint torque less the driver's gravity compensation, ``tau + tau_g(q)``
     (:class:`~drake_aob.hardware.messages.DriverGravity` ``"remove"``, bit for bit), from
     Drake's C++ systems: its gravity compensation ``-tau_g``, negated and added. The output
-    port; a Python system there would cost the command's path a callback a cycle."""
+    port; a Python system there would cost the command's path a callback a cycle. (Drake's
+    ``Adder`` and ``Gain`` depend on time as well, but only the command's publisher reads
+    this, once a cycle: no integrator stage evaluates it.)"""
     add, connect = builder.AddNamedSystem, builder.Connect
     n = arm_model.num_velocities()
     compensation = add(
