@@ -209,7 +209,7 @@ def periodic_heart(rates: str, **motion):
 def test_compensation_targets_on_synthetic_heart_motion(rates, metrics_start, target):
     scenario = periodic_heart(rates)
     scenario.metrics_start = metrics_start
-    scenario.duration = metrics_start + 15.0
+    scenario.duration = metrics_start + 8.0  # ten beats and more
     run = simulate(scenario)
     metrics = compute_metrics(run, simulate(uncontrolled(scenario)))
     assert metrics["compensation_ratio"] >= target
@@ -218,14 +218,16 @@ def test_compensation_targets_on_synthetic_heart_motion(rates, metrics_start, ta
 @pytest.mark.parametrize("rates", ["known", "estimated"])
 @pytest.mark.parametrize("new_rate", [1.44, 0.96])
 def test_heart_rate_step_is_recovered_within_three_seconds_inside_the_safety_band(rates, new_rate):
-    scenario = periodic_heart(rates, heart_rate_steps=[[12.0, new_rate]])
-    scenario.duration = 17.0
+    # Blind, the step comes once the estimate has locked; the ECG knows the rate from the start.
+    step = 12.0 if rates == "estimated" else 6.0
+    scenario = periodic_heart(rates, heart_rate_steps=[[step, new_rate]])
+    scenario.duration = step + 5.0
     run = simulate(scenario)
     _, surface = run.signal("surface_state")
     limit = 0.1 * 290.0 * np.ptp(surface)  # 90 % compensation over 1 s windows
-    assert recovery_time(run, 12.0, limit) <= 3.0
+    assert recovery_time(run, step, limit) <= 3.0
     times, force = run.signal("contact_force")
-    after = force[times >= 10.0]
+    after = force[times >= step - 2.0]
     assert after.min() > 1.0 and after.max() < 3.0  # within +-1 N of the 2 N target
 
 
