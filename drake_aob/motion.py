@@ -137,6 +137,9 @@ class StaticSurface(SurfaceMotion):
     def surface_state(self, time):
         return 0.0 * time, 0.0 * time
 
+    def sample(self, time):
+        return self.surface_state(np.asarray(time, dtype=float))
+
 
 @dataclass(frozen=True)
 class Breathing(SurfaceMotion):
@@ -163,6 +166,10 @@ class Breathing(SurfaceMotion):
             self.amplitude * np.sin(angle),
             self.amplitude * TWO_PI * self.frequency * np.cos(angle),
         )
+
+    def sample(self, time):
+        # Elementwise arithmetic: the whole array at once.
+        return self.surface_state(np.asarray(time, dtype=float))
 
 
 def _from(time: Any, start: float, after: Any, before: Any) -> Any:

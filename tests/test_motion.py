@@ -22,6 +22,9 @@ from drake_aob.motion import (
 )
 
 TIME = np.arange(0.0, 12.0, 1e-3)
+HEART_WITH_STEPS = HeartMotion(
+    variability=0.1, rate_steps=(RateStep(3.0, 1.44), RateStep(7.0, 0.96))
+)
 
 
 @pytest.mark.parametrize(
@@ -46,13 +49,17 @@ def test_motions_start_at_zero_and_their_rate_is_the_derivative(motion):
     np.testing.assert_allclose(numeric[1:-1][smooth[1:-1]], rate[1:-1][smooth[1:-1]], atol=2e-5)
 
 
-def test_a_sampled_heart_is_its_motion_at_each_time():
+@pytest.mark.parametrize("motion", [StaticSurface(), Breathing(), HEART_WITH_STEPS])
+def test_a_sample_is_the_motion_at_each_time(motion):
     # A sample evaluates all times at once: it must be surface_state's numbers, steps included.
-    motion = HeartMotion(variability=0.1, rate_steps=(RateStep(3.0, 1.44), RateStep(7.0, 0.96)))
     times = np.array([0.0, 1.3, 2.999, 3.0, 3.5, 6.9999, 7.0, 11.2])
     displacement, rate = motion.sample(times)
     expected = np.array([motion.surface_state(float(t)) for t in times])
     assert np.array_equal(displacement, expected[:, 0]) and np.array_equal(rate, expected[:, 1])
+
+
+def test_a_sampled_heart_rate_is_the_rate_at_each_time():
+    motion, times = HEART_WITH_STEPS, np.array([0.0, 2.999, 3.0, 6.9999, 7.0, 11.2])
     assert motion.heart_rate_at(times[:, None])[:, 0].tolist() == [
         motion.heart_rate_at(float(t)) for t in times
     ]
