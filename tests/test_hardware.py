@@ -27,14 +27,22 @@ from drake import (
     lcmt_panda_status,
 )
 from pydrake.lcm import DrakeLcm
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.lcm import LcmInterfaceSystem
 
 from drake_aob.design.safety import HOLD, MODES
 from drake_aob.errors import InvalidParameterError
 from drake_aob.hardware.lcmlog import CONTROLLER_CHANNEL, read_controller_trace, read_lcm_log
 from drake_aob.hardware.link import FaultyLink, parse_link_fault
 from drake_aob.hardware.messages import iiwa_status_message, message_utime, restamped
-from drake_aob.hardware.processes import Channels, simulate_lockstep
-from drake_aob.hardware.realtime import HOLD_TIME, build_controller_process, run_controller
+from drake_aob.hardware.processes import Channels, add_robot_side, simulate_lockstep
+from drake_aob.hardware.realtime import (
+    HOLD_TIME,
+    build_controller_process,
+    build_robot_process,
+    run_controller,
+)
 from drake_aob.hardware.robots import robot_driver
 from drake_aob.hardware.watchdog import LinkWatchdog
 from drake_aob.scenarios.builder import initial_contact, simulated_tissue
@@ -299,6 +307,89 @@ def test_panda_commands_are_torques_stamped_with_the_wall_clock():
     watchdog = process.side.systems["status_time"]
     stamp = watchdog.GetOutputPort("time_measured").Eval(watchdog.GetMyContextFromRoot(context))
     assert stamp[0] == pytest.approx(status.utime * 1e-6, abs=1e-6)
+
+
+def command_bytes(driver, k: int, n: int) -> bytes:
+    """A driver's command numbered ``k``: torques that change every period (N m)."""
+    torque = [0.3 * math.sin(0.1 * k + j) for j in range(n)]
+    if driver.messages == "iiwa":
+        command = lcmt_iiwa_command()
+        command.utime, command.num_joints, command.joint_position = k, n, [0.0] * n
+        command.num_torques, command.joint_torque = n, torque
+    else:
+        command = lcmt_panda_command()
+        command.utime, command.control_mode_expected = k, 4  # PandaControlMode.kTorque
+        command.num_joint_torque, command.joint_torque = n, torque
+    return command.encode()
+
+
+@pytest.mark.parametrize("arm", ["probe_arm", "panda"])
+def test_stand_in_applies_commands_as_drakes_subscriber_in_one_step_a_period(arm):
+    scenario = preset("breathing")
+    scenario.arm.model = arm
+    driver, cycles = robot_driver(arm), 40
+    channels = Channels.of(driver)
+    T = scenario.sample_period
+    # The reference: Drake's LcmSubscriberSystem feeding the command receiver.
+    bus, builder = DrakeLcm("memq://"), DiagramBuilder()
+    builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(bus))
+    side = add_robot_side(
+        builder,
+        scenario,
+        driver,
+        bus,
+        DrakeLcm("memq://"),
+        channels,
+        unbounded=True,
+        message_lead=0.0,
+    )
+    reference = Simulator(builder.Build())
+    ApplySimulatorConfig(scenario.simulator, reference)
+    side.set_initial_conditions(reference.get_mutable_context())
+    reference.Initialize()
+    lcm = DrakeLcm("memq://")
+    process = build_robot_process(scenario, driver, lcm, channels)
+    process.side.set_initial_conditions(process.simulator.get_mutable_context())
+    process.simulator.Initialize()
+    n = side.plant.arm.num_positions()
+    for k in range(1, cycles + 1):
+        bus.Publish(channels.command, command_bytes(driver, k, n))
+        lcm.Publish(channels.command, command_bytes(driver, k, n))
+        reference.AdvanceTo(k * T)
+        assert process.step(k * T) and process.command.stamp == k * 1e-6
+    states = [
+        system.plant.arm.GetPositionsAndVelocities(
+            system.plant.arm.GetMyContextFromRoot(simulator.get_context())
+        )
+        for system, simulator in ((side, reference), (process.side, process.simulator))
+    ]
+    assert np.abs(states[0][n:]).max() > 1e-3  # the torques moved the arm
+    np.testing.assert_allclose(states[1], states[0], rtol=0, atol=1e-9)
+    # The subscriber's update is a step of its own each period; the fixed input is not.
+    assert process.simulator.get_num_steps_taken() == cycles
+    assert reference.get_num_steps_taken() == 2 * cycles
+    assert not process.step((cycles + 1) * T)  # no new command: none applied
+
+
+def test_stand_in_motion_and_noise_go_on_past_the_scenario_duration():
+    scenario = preset("breathing")
+    scenario.duration, scenario.metrics_start = 1.0, 0.5
+    process = build_robot_process(scenario, PROBE_ARM, DrakeLcm("memq://"), Channels.of(PROBE_ARM))
+    plant = process.side.plant
+    disturbance, sensor = plant.systems["disturbance"], plant.systems["sensor"]
+    surface, readings = [], []
+    for t in (2.0, 2.5):
+        context = disturbance.CreateDefaultContext()
+        context.SetTime(t)
+        surface.append(disturbance.GetOutputPort("surface_state").Eval(context)[0])
+        context = sensor.CreateDefaultContext()
+        context.SetTime(t)
+        sensor.GetInputPort("contact_force").FixValue(context, [1.0])
+        readings.append(sensor.GetOutputPort("measured_force").Eval(context)[0])
+    nominal = scenario.tissue.surface_height
+    expected = [nominal + plant.motion.surface_state(t)[0] for t in (2.0, 2.5)]
+    np.testing.assert_allclose(surface, expected, rtol=0, atol=1e-12)
+    assert surface[0] != surface[1] and readings[0] != readings[1]
 
 
 def namespace_available() -> str | None:

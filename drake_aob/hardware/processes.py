@@ -7,8 +7,8 @@ ports, so that the simulated and the hardware loops are one code path::
 
     robot side:       plant half --arm_state--> IiwaStatusSender --> lcmt_iiwa_status
                       plant half --measured_force--> ForceTorqueSender --> lcmt_force_torque
-                      lcmt_iiwa_command --> IiwaCommandReceiver --> DriverGravity(add)
-                          --joint_torque--> plant half
+                      lcmt_iiwa_command --> IiwaCommandReceiver --joint_torque--> plant half
+                          (the driver's gravity compensation: an arm without gravity)
     controller side:  lcmt_iiwa_status --> IiwaStatusReceiver --> arm_state, ToolTipKinematics
                       lcmt_force_torque --> ForceTorqueReceiver --> LinkWatchdog --> measured_force
                       controller half --joint_torque--> DriverGravity(remove)
@@ -82,6 +82,8 @@ from drake_aob.systems.arm import add_arm
 
 #: How long before a control sample the robot's status and force messages leave, s.
 MESSAGE_LEAD = 1e-5
+#: The command message of each driver convention (:attr:`RobotDriver.messages`).
+COMMAND_MESSAGES = {"iiwa": lcmt_iiwa_command, "panda": lcmt_panda_command}
 
 
 @dataclass(frozen=True)
@@ -301,12 +303,10 @@ class RobotSide:
         plant: the plant half.
         systems: the LCM-side systems by key ("command_receiver", "status_publisher",
             "force_publisher").
-        command_time: the output port of the newest command's ``utime`` (s).
     """
 
     plant: PlantHalf
     systems: dict[str, Any]
-    command_time: Any  # the output port of the newest command's stamp (s)
 
     def set_initial_conditions(self, context: Context) -> None:
         self.plant.set_initial_conditions(context)
@@ -316,50 +316,55 @@ def add_robot_side(
     builder: DiagramBuilder,
     scenario: Scenario,
     driver: RobotDriver,
-    lcm: DrakeLcm,
+    lcm: DrakeLcm | None,
     publish_lcm: DrakeLcm,
     channels: Channels,
     *,
     clock: str = "wall",
+    unbounded: bool = False,
+    message_lead: float = MESSAGE_LEAD,
 ) -> RobotSide:
     """Add the stand-in robot to ``builder``: it reads commands from ``lcm`` (the caller adds
-    its ``LcmInterfaceSystem``) and publishes status and force on ``publish_lcm``."""
+    its ``LcmInterfaceSystem``) and publishes status and force on ``publish_lcm``,
+    ``message_lead`` s before each period's end. With ``lcm=None`` the command receiver's
+    input is exported as the Diagram's ``command`` port instead, for the caller to fix to
+    each command it decodes (:class:`CommandInput`). With ``unbounded`` it runs for as long
+    as it is stepped, not for the scenario's duration (see
+    :func:`~drake_aob.scenarios.builder.add_plant_half`)."""
     T = scenario.sample_period
-    plant = add_plant_half(builder, scenario)
+    plant = add_plant_half(builder, scenario, unbounded=unbounded)
     arm = plant.arm
     n = arm.num_positions()
     add, connect = builder.AddNamedSystem, builder.Connect
     joints = add("joints", Demultiplexer([n, n]))
     connect(plant.outputs["arm_state"], joints.get_input_port())
     position, velocity = joints.get_output_port(0), joints.get_output_port(1)
-    message = lcmt_iiwa_command if driver.messages == "iiwa" else lcmt_panda_command
-    subscriber = add(
-        "command_subscriber",
-        LcmSubscriberSystem.Make(channels.command, message, lcm, use_cpp_serializer=True),
-    )
     if driver.messages == "iiwa":
         command = add(
             "command_receiver", IiwaCommandReceiver(n, IiwaControlMode.kPositionAndTorque)
         )
-        command_time = command.GetOutputPort("time")
     else:
         command = add("command_receiver", PandaCommandReceiver(n, PandaControlMode.kTorque))
-        # PandaCommandReceiver has no time port: a second subscriber reads the stamp alone.
-        stamp_subscriber = add(
-            "command_stamp_subscriber",
-            LcmSubscriberSystem(channels.command, UtimeSerializer(), lcm),
+    command_input = command.GetInputPort(f"lcmt_{driver.messages}_command")
+    if lcm is None:
+        builder.ExportInput(command_input, "command")
+    else:
+        subscriber = add(
+            "command_subscriber",
+            LcmSubscriberSystem.Make(
+                channels.command, COMMAND_MESSAGES[driver.messages], lcm, use_cpp_serializer=True
+            ),
         )
-        stamp_receiver = add("command_time", ReadingReceiver("message_time", ("time_measured",)))
-        connect(stamp_subscriber.get_output_port(), stamp_receiver.get_input_port())
-        command_time = stamp_receiver.GetOutputPort("time_measured")
-    connect(subscriber.get_output_port(), command.GetInputPort(f"lcmt_{driver.messages}_command"))
+        connect(subscriber.get_output_port(), command_input)
     connect(position, command.GetInputPort("position_measured"))
     torque = command.GetOutputPort("torque")
-    # The driver's gravity compensation: the commanded torque leaves it out.
-    gravity = add("driver_gravity_compensation", DriverGravity(arm, "add"))
-    connect(torque, gravity.GetInputPort("joint_torque"))
-    connect(plant.outputs["arm_state"], gravity.GetInputPort("arm_state"))
-    connect(gravity.get_output_port(), plant.inputs["joint_torque"])
+    # The driver's gravity compensation, exact at every instant (the commanded torque leaves
+    # it out): the arm adds -tau_g(q) to the command and gravity tau_g(q), so the arm moves as
+    # without gravity. No gravity in its plant is the same dynamics without a Python system
+    # evaluated at every integrator stage. Before the Diagram's contexts are made: the
+    # gravity vector is a default of the plant's contexts.
+    arm.mutable_gravity_field().set_gravity_vector(np.zeros(3))
+    connect(torque, plant.inputs["joint_torque"])
     stamp = add("clock", Clock(clock))
     external = plant.systems["tissue"].GetOutputPort("generalized_contact_force")
     if driver.messages == "iiwa":
@@ -378,7 +383,9 @@ def add_robot_side(
     connect(torque, status.GetInputPort("torque_commanded"))
     connect(torque, status.GetInputPort("torque_measured"))
     connect(external, status.GetInputPort("torque_external"))
-    lead = T - MESSAGE_LEAD
+    # A zero lead publishes at the samples themselves (an offset of T would put the events
+    # an ulp off k T: an extra, tiny integrator step each period).
+    lead = T - message_lead if message_lead > 0.0 else 0.0
     status_publisher = add(
         "status_publisher",
         LcmPublisherSystem.Make(
@@ -412,7 +419,6 @@ def add_robot_side(
             "status_publisher": status_publisher,
             "force_publisher": force_publisher,
         },
-        command_time,
     )
 
 

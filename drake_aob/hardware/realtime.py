@@ -25,17 +25,18 @@ import numpy as np
 from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_panda_command, lcmt_panda_status
 from pydrake.lcm import DrakeLcm
 from pydrake.manipulation import PandaControlMode
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.lcm import LcmInterfaceSystem
+from pydrake.systems.lcm import LcmInterfaceSystem, _Serializer_
 from pydrake.systems.primitives import LogVectorOutput
 
 from drake_aob.design.safety import FAULTS, MODES
 from drake_aob.errors import DrakeAobError
 from drake_aob.hardware.lcmlog import CONTROLLER_CHANNEL, LcmLogWriter, trace_message
 from drake_aob.hardware.link import FaultyLink, LinkFault
-from drake_aob.hardware.messages import restamped
+from drake_aob.hardware.messages import message_utime, restamped
 from drake_aob.hardware.processes import (
+    COMMAND_MESSAGES,
     Channels,
     ControllerSide,
     RobotSide,
@@ -430,19 +431,68 @@ def _control(process, duration, retract_time, report, status, arrivals, writer=N
     return interrupted
 
 
+class CommandInput:
+    """Feeds the stand-in Diagram's ``command`` input port the newest command that arrived on
+    ``lcm``, decoded by Drake's C++ serializer into the port's fixed value.
+
+    Why not an ``LcmSubscriberSystem``: the update it makes when a message arrives happens at
+    the start of the Simulator's step, as an event of its own, which costs a second
+    integrator step each period (half the stand-in's time); a fixed input changes only the
+    torque the one step of the period integrates, as the subscriber's update does.
+
+    Args:
+        port: the Diagram's ``command`` input port (see ``add_robot_side(lcm=None)``).
+        context: the Diagram's context the Simulator steps.
+        driver: the robot's driver (its command message type).
+        lcm: the bus the commands arrive on.
+        channel: their channel.
+    """
+
+    def __init__(self, port, context, driver: RobotDriver, lcm: DrakeLcm, channel: str):
+        # The C++ serializer LcmSubscriberSystem.Make(use_cpp_serializer=True) takes.
+        self._serializer = _Serializer_[COMMAND_MESSAGES[driver.messages]]()
+        self._value = port.FixValue(context, self._serializer.CreateDefaultValue())
+        self._lcm, self._newest = lcm, None
+        #: The newest command's ``utime``, s (None before the first).
+        self.stamp: float | None = None
+        lcm.Subscribe(channel, self._keep)
+
+    def _keep(self, data: bytes) -> None:
+        self._newest = data
+
+    def apply(self) -> bool:
+        """Take the commands that have arrived, apply the newest; whether there was one."""
+        self._lcm.HandleSubscriptions(0)
+        if self._newest is None:
+            return False
+        self._serializer.Deserialize(self._newest, self._value.GetMutableData())
+        self.stamp, self._newest = message_utime(self._newest) * 1e-6, None
+        return True
+
+
 @dataclass
 class RobotProcess:
     """The Diagram of ``drake-aob sim-robot``, its buses and its faulty link."""
 
     simulator: Simulator
     side: RobotSide
-    lcm: DrakeLcm
+    command: CommandInput
     local: DrakeLcm
     link: FaultyLink
     channels: Channels
     scenario: Scenario
     loggers: dict[str, Any]
     clock: list[float] = field(default_factory=lambda: [0.0])
+
+    def step(self, now: float) -> bool:
+        """One cycle: apply the newest command, advance to ``now`` (s), and send the status
+        and force published on the way through the link; whether a new command came."""
+        commanded = self.command.apply()
+        self.simulator.AdvanceTo(now)
+        self.clock[0] = now
+        self.local.HandleSubscriptions(0)
+        self.link.flush(now)
+        return commanded
 
 
 def build_robot_process(
@@ -456,15 +506,18 @@ def build_robot_process(
     from its own ``memq://`` bus to ``lcm``."""
     local = DrakeLcm("memq://")
     builder = DiagramBuilder()
-    builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(lcm))
-    side = add_robot_side(builder, scenario, driver, lcm, local, channels, clock="wall")
+    # Its messages leave at the end of each period (no lead: in a Diagram of its own, the
+    # lead's extra integrator step per period would only cost time; the controller in the
+    # other process reads them when they arrive).
+    side = add_robot_side(
+        builder, scenario, driver, None, local, channels, unbounded=True, message_lead=0.0
+    )
     T = scenario.sample_period
     loggers = {
         name: LogVectorOutput(port, builder, T)
         for name, port in (
             ("contact_force", side.plant.systems["tissue"].GetOutputPort("contact_force")),
             ("measured_force", side.plant.outputs["measured_force"]),
-            ("command_time", side.command_time),
         )
     }
     diagram = builder.Build()
@@ -476,6 +529,14 @@ def build_robot_process(
         scenario.seed,
     )
     simulator = Simulator(diagram)
+    ApplySimulatorConfig(scenario.simulator, simulator)  # the integrator simulate uses
+    command = CommandInput(
+        diagram.GetInputPort("command"),
+        simulator.get_mutable_context(),
+        driver,
+        lcm,
+        channels.command,
+    )
     clock = [0.0]
     # PandaStatusSender stamps the Diagram's time, a driver its wall clock: restamped before
     # the link, so that a frozen stream keeps its old stamps.
@@ -488,7 +549,7 @@ def build_robot_process(
 
     for channel in (channels.status, channels.force):
         local.Subscribe(channel, lambda data, channel=channel: forward(channel, data))
-    return RobotProcess(simulator, side, lcm, local, link, channels, scenario, loggers, clock)
+    return RobotProcess(simulator, side, command, local, link, channels, scenario, loggers, clock)
 
 
 def run_robot(
@@ -501,10 +562,9 @@ def run_robot(
     context = simulator.get_mutable_context()
     side.set_initial_conditions(context)
     simulator.Initialize()
-    command_time = side.command_time
-    receiver_context = command_time.get_system().GetMyContextFromRoot(context)
     report = TimingReport()
     loop = PacedLoop(T, report)
+    commanded = [False]
     last_stamp, last_new, first_command = 0.0, None, None
     k = 0
     try:
@@ -514,14 +574,11 @@ def run_robot(
             now = k * T
 
             def step(now=now):
-                simulator.AdvanceTo(now)
-                process.clock[0] = now
-                process.local.HandleSubscriptions(0)
-                process.link.flush(now)
+                commanded[0] = process.step(now)
 
             loop.timed(step)
-            stamp = command_time.Eval(receiver_context)[0]
-            if stamp > last_stamp:
+            stamp = process.command.stamp
+            if commanded[0] and stamp > last_stamp:
                 report.latency.append(time.time() - stamp)
                 last_stamp, last_new = stamp, now
                 first_command = now if first_command is None else first_command

@@ -527,9 +527,18 @@ class PlantHalf:
 
 
 def add_plant_half(
-    builder: DiagramBuilder, scenario: Scenario, *, with_scene_graph: bool = False
+    builder: DiagramBuilder,
+    scenario: Scenario,
+    *,
+    with_scene_graph: bool = False,
+    unbounded: bool = False,
 ) -> PlantHalf:
-    """Add the scenario's plant half to ``builder`` (see :class:`PlantHalf`)."""
+    """Add the scenario's plant half to ``builder`` (see :class:`PlantHalf`).
+
+    With ``unbounded`` the half runs for as long as it is stepped, not for the scenario's
+    duration (the stand-in robot): its surface motion and sensor noise are the Python sources
+    (the compiled ones are precomputed over the duration, then hold still).
+    """
     T = _checked(scenario)
     tissue_model = simulated_tissue(scenario)
     motion = surface_motion(scenario)
@@ -590,7 +599,9 @@ def add_plant_half(
         contact = TissueContactForce(arm, tissue_model, stiffness_map, T, schedule)
     systems["tissue"] = tissue = builder.AddNamedSystem("tissue_contact", contact)
     sensor_settings = (scenario.sensor.noise_std, scenario.sensor.bias, T, scenario.seed)
-    sampled = compiled and scenario.duration <= SAMPLED_SOURCES_MAX_DURATION
+    sampled = (
+        compiled and not unbounded and scenario.duration <= SAMPLED_SOURCES_MAX_DURATION
+    )
     if sampled:
         reading = SampledForceSensor(*sensor_settings, scenario.duration)
     else:
