@@ -1,19 +1,21 @@
-"""Real-time figures of the hardware path: ``drake-aob sim-robot`` and ``drake-aob run`` as two
-processes over UDP multicast, inside a private network namespace (no traffic on the machine's
-interfaces).
+"""Real-time figures of the hardware path, the issue's done-when: ``drake-aob sim-robot`` and
+``drake-aob run`` as two processes over UDP multicast, inside a private network namespace (no
+traffic on the machine's interfaces), against ``drake-aob simulate breathing --arm R``.
 
-    python benchmarks/bench_hardware.py [--robot probe_arm iiwa14 panda] [--duration 30]
-        [--priority normal fifo]
+    python benchmarks/bench_hardware.py [--robot probe_arm iiwa14 panda] [--duration 10]
+        [--priority normal fifo] [--no-reference]
 
 Each pair runs in ``unshare -n`` (loopback only, ``ip route add 224.0.0.0/4 dev lo``: LCM
-multicast needs the route): the stand-in robot, then the controller for ``--duration`` s of
-force control on the breathing scenario. Prints the controller's timing report (cycles,
-missed periods above 2 ms and their share, compute time per cycle, status-to-command latency)
-and the stand-in's (its own cycles and the compensation ratio it measured), for each robot at
-each priority: ``fifo`` runs both processes under ``chrt -f 50`` (SCHED_FIFO, where that is
-permitted). The machine's load average is printed before and after each pair. Targets on a
-2-core machine: compute p99 <= 300 us, missed periods <= 1 % (<= 0.1 % under SCHED_FIFO),
-latency median <= 1.5 ms.
+multicast needs the route), exactly as a user types it: ``drake-aob sim-robot --robot R --lcm
+URL --json &`` then ``drake-aob run --robot R --lcm URL --duration S --json`` (``fifo``: both
+under ``chrt -f 50``, SCHED_FIFO, where that is permitted). Prints, per robot and priority, the
+controller's timing report (cycles, missed periods above 2 ms and their share, compute time per
+cycle, status-to-command latency), the stand-in's (its missed periods and compute time per
+cycle) and the compensation ratio the stand-in measured, then a table with the compensation
+ratio of ``drake-aob simulate breathing --arm R`` (run once per robot, unless
+``--no-reference``) and the gap in points (the issue's goal: within 3). The load average
+(``uptime``) is printed before and after each pair. Targets on a 2-core machine: compute p99
+<= 300 us, missed periods <= 1 % (<= 0.1 % under SCHED_FIFO), latency median <= 1.5 ms.
 Figures measured while other work loads the machine are pessimistic.
 """
 
@@ -52,6 +54,19 @@ def run_pair(robot: str, duration: float, fifo: bool) -> tuple[dict, dict]:
     )
 
 
+def reference_ratio(robot: str) -> float:
+    """The compensation ratio of ``drake-aob simulate breathing --arm robot``."""
+    command = [sys.executable, "-m", "drake_aob.cli.main", "simulate", "breathing"]
+    done = subprocess.run(
+        [*command, "--arm", robot, "--json"], capture_output=True, text=True, check=True
+    )
+    return json.loads(done.stdout)["compensation_ratio"]
+
+
+def points(ratio: float | None) -> str:
+    return "-" if ratio is None else f"{100 * ratio:.1f} %"
+
+
 def report(robot: str, duration: float, priority: str, run: dict, sim: dict) -> None:
     share = 100.0 * run["missed_periods"] / max(1, run["cycles"])
     print(f"robot {robot}, {duration:g} s, {priority}")
@@ -67,15 +82,41 @@ def report(robot: str, duration: float, priority: str, run: dict, sim: dict) -> 
     print(f"    statuses answered {run['statuses_answered']}, stale events {run['stale_events']}")
     sim_share = 100.0 * sim["missed_periods"] / max(1, sim["cycles"])
     print(f"  stand-in: {sim['cycles']} cycles, {sim['missed_periods']} missed ({sim_share:.2f} %)")
-    ratio = sim.get("compensation_ratio")
-    shown = "-" if ratio is None else f"{100 * ratio:.1f} %"
-    print(f"    compensation ratio {shown}, max force {sim['max_force_N']} N", flush=True)
+    print(
+        f"    compute us median/p99/max: {sim['compute_us_median']:.0f} / "
+        f"{sim['compute_us_p99']:.0f} / {sim['compute_us_max']:.0f}"
+    )
+    print(
+        f"    compensation ratio {points(sim.get('compensation_ratio'))}, "
+        f"max force {sim['max_force_N']} N",
+        flush=True,
+    )
+
+
+def table(rows: list[tuple], references: dict[str, float | None]) -> None:
+    """The done-when as a markdown table."""
+    print()
+    print(
+        "| robot | priority | missed (run) | compute p99 us | latency median ms "
+        "| missed (sim-robot) | sim-robot us median/p99 | compensation | simulate | gap |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for robot, priority, run, sim in rows:
+        ours, theirs = sim.get("compensation_ratio"), references.get(robot)
+        gap = "-" if ours is None or theirs is None else f"{100 * (ours - theirs):+.1f} pt"
+        print(
+            f"| {robot} | {priority} | {100 * run['missed_periods'] / max(1, run['cycles']):.2f} % "
+            f"| {run['compute_us_p99']:.0f} | {run['latency_ms_median']:.2f} "
+            f"| {100 * sim['missed_periods'] / max(1, sim['cycles']):.2f} % "
+            f"| {sim['compute_us_median']:.0f} / {sim['compute_us_p99']:.0f} "
+            f"| {points(ours)} | {points(theirs)} | {gap} |"
+        )
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robot", nargs="+", default=["probe_arm", "iiwa14", "panda"])
-    parser.add_argument("--duration", type=float, default=30.0)
+    parser.add_argument("--duration", type=float, default=10.0)
     parser.add_argument(
         "--priority",
         nargs="+",
@@ -83,8 +124,12 @@ def main() -> int:
         default=["normal", "fifo"],
         help="normal, and/or SCHED_FIFO 50 (chrt -f 50) (default both)",
     )
+    parser.add_argument(
+        "--no-reference", action="store_true", help="skip drake-aob simulate's ratio"
+    )
     arguments = parser.parse_args()
     print(f"load before: {os.getloadavg()[0]:.2f} (1 min average)")
+    rows = []
     for robot in arguments.robot:
         for priority in arguments.priority:
             fifo = priority == "fifo"
@@ -93,9 +138,16 @@ def main() -> int:
             except RuntimeError as error:
                 print(f"robot {robot}, {priority}: {error}", file=sys.stderr)
                 return 1
-            shown = "SCHED_FIFO 50" if fifo else "normal priority"
+            shown = "SCHED_FIFO 50" if fifo else "normal"
             report(robot, arguments.duration, shown, run, sim)
+            rows.append((robot, shown, run, sim))
             print(f"  load after: {os.getloadavg()[0]:.2f} (1 min average)")
+    references = {}
+    if not arguments.no_reference:
+        for robot in arguments.robot:
+            references[robot] = reference_ratio(robot)
+    table(rows, references)
+    print(f"load at the end: {os.getloadavg()[0]:.2f} (1 min average)")
     return 0
 
 

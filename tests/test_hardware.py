@@ -39,6 +39,8 @@ from drake_aob.hardware.messages import iiwa_status_message, message_utime, rest
 from drake_aob.hardware.processes import Channels, add_robot_side, simulate_lockstep
 from drake_aob.hardware.realtime import (
     HOLD_TIME,
+    RETRACT_TIME,
+    TimingReport,
     build_controller_process,
     build_robot_process,
     run_controller,
@@ -48,7 +50,7 @@ from drake_aob.hardware.watchdog import LinkWatchdog
 from drake_aob.scenarios.builder import initial_contact, simulated_tissue
 from drake_aob.scenarios.experiment import simulate
 from drake_aob.scenarios.scenario import preset
-from drake_aob.systems.arm import solve_tool_tip_position
+from drake_aob.systems.arm import ArmKinematics, solve_tool_tip_position
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBE_ARM = robot_driver("probe_arm")
@@ -390,6 +392,39 @@ def test_stand_in_motion_and_noise_go_on_past_the_scenario_duration():
     expected = [nominal + plant.motion.surface_state(t)[0] for t in (2.0, 2.5)]
     np.testing.assert_allclose(surface, expected, rtol=0, atol=1e-12)
     assert surface[0] != surface[1] and readings[0] != readings[1]
+
+
+def test_sim_robot_compensation_window_ends_where_the_shutdown_starts():
+    from drake_aob.cli.sim_robot import compensation
+
+    scenario = preset("breathing")
+    scenario.metrics_start = 0.1
+    T, channels = scenario.sample_period, Channels.of(PROBE_ARM)
+    ratios, final_forces = [], []
+    for retract in (False, True):
+        lcm = DrakeLcm("memq://")
+        process = build_robot_process(scenario, PROBE_ARM, lcm, channels)
+        context = process.simulator.get_mutable_context()
+        process.side.set_initial_conditions(context)
+        process.simulator.Initialize()
+        arm = process.side.plant.arm
+        state = arm.GetPositionsAndVelocities(arm.GetMyContextFromRoot(context))
+        _, _, jacobian = ArmKinematics(arm).tool_tip(state)
+        press = jacobian[2] * -scenario.controller.desired_force  # J^T [0, 0, -f]
+        for k in range(1, 701):
+            # The last RETRACT_TIME s of commands: off the tissue, or still pressing.
+            torque = 0.0 * press if retract and k * T > 0.7 - RETRACT_TIME else press
+            command = lcmt_iiwa_command()
+            command.utime, command.num_joints = k, 3
+            command.joint_position = list(state[:3])
+            command.num_torques, command.joint_torque = 3, list(torque)
+            lcm.Publish(channels.command, command.encode())
+            process.step(k * T)
+        report = TimingReport(extra={"first_command_s": T, "last_command_s": 0.7})
+        ratios.append(compensation(process, report)["compensation_ratio"])
+        final_forces.append(process.loggers["contact_force"].FindLog(context).data()[0, -1])
+    assert final_forces[0] > 0.5 and final_forces[1] < final_forces[0] - 0.5
+    assert ratios[0] is not None and ratios[1] == ratios[0]
 
 
 def namespace_available() -> str | None:

@@ -42,7 +42,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def compensation(process, report) -> dict:
     """The compensation ratios of the force-control window against the uncontrolled
     reference (:mod:`drake_aob.scenarios.experiment`), or null if the window is empty, and the
-    largest contact force of the whole run."""
+    largest contact force of the whole run.
+
+    The window runs from the scenario's ``metrics_start`` after the first command to the
+    start of ``run``'s shutdown, :data:`~drake_aob.hardware.realtime.RETRACT_TIME` before the
+    last command (its hold and retract are no force control)."""
+    from drake_aob.hardware.realtime import RETRACT_TIME
     from drake_aob.scenarios.experiment import (
         ReferenceStatistics,
         SimulationRun,
@@ -53,6 +58,8 @@ def compensation(process, report) -> dict:
     )
 
     first, last = report.extra["first_command_s"], report.extra["last_command_s"]
+    if last is not None:
+        last -= RETRACT_TIME
     scenario = copy.deepcopy(process.scenario)
     context = process.simulator.get_context()
     contact = process.loggers["contact_force"].FindLog(context).data()

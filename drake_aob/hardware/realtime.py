@@ -52,6 +52,8 @@ MISSED_GAP = 2e-3
 #: Least time ``run`` holds the measured pose before it commands anything else, s
 #: (drake-iiwa-driver refuses commands within 0.25 s of its first status).
 HOLD_TIME = 0.25
+#: How long ``run``'s shutdown holds and retracts before it stops commanding, s.
+RETRACT_TIME = 0.5
 
 
 class LinkTimeoutError(DrakeAobError):
@@ -253,7 +255,7 @@ def run_controller(
     *,
     status_timeout: float = 5.0,
     hold_time: float = HOLD_TIME,
-    retract_time: float = 0.5,
+    retract_time: float = RETRACT_TIME,
     log: Path | None = None,
 ) -> TimingReport:
     """Start-up, force control for ``duration`` s, shutdown; the timing report.

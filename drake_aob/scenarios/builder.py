@@ -599,9 +599,7 @@ def add_plant_half(
         contact = TissueContactForce(arm, tissue_model, stiffness_map, T, schedule)
     systems["tissue"] = tissue = builder.AddNamedSystem("tissue_contact", contact)
     sensor_settings = (scenario.sensor.noise_std, scenario.sensor.bias, T, scenario.seed)
-    sampled = (
-        compiled and not unbounded and scenario.duration <= SAMPLED_SOURCES_MAX_DURATION
-    )
+    sampled = compiled and not unbounded and scenario.duration <= SAMPLED_SOURCES_MAX_DURATION
     if sampled:
         reading = SampledForceSensor(*sensor_settings, scenario.duration)
     else:
