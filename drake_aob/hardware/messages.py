@@ -184,26 +184,23 @@ class UtimeSerializer(SerializerInterface):
 
 
 class DriverGravity(LeafSystem):
-    """The joint torques with or without gravity compensation, as the drivers see them.
+    """The law's joint torques less the gravity compensation the robot's driver adds.
 
-    The iiwa's and the Panda's drivers add gravity compensation to the torque commanded: the
-    controller sends its law's torque less the compensation (``remove``: ``tau + tau_g(q)``,
-    with ``tau_g`` the gravity's generalized force) and the stand-in robot adds it back
-    (``add``: ``tau - tau_g(q)``), each at the joint positions it sees.
+    The iiwa's and the Panda's drivers add gravity compensation to the torque commanded, so
+    the controller sends its law's torque less it: ``tau + tau_g(q)``, with ``tau_g`` the
+    gravity's generalized force at the measured joint positions. (The stand-in robot adds it
+    back exactly: its arm has no gravity.)
 
     Input ports:   joint_torque (N m), arm_state [q; v] (rad, rad/s)
     Output ports:  joint_torque (N m)
 
     Args:
         plant: the finalized arm plant (float).
-        mode: ``"remove"`` or ``"add"``.
     """
 
-    def __init__(self, plant: MultibodyPlant, mode: str):
+    def __init__(self, plant: MultibodyPlant):
         super().__init__()
-        if mode not in ("remove", "add"):
-            raise InvalidParameterError("mode", mode, "remove or add")
-        self._plant, self._sign = plant, 1.0 if mode == "remove" else -1.0
+        self._plant = plant
         self._plant_context = plant.CreateDefaultContext()
         nv = plant.num_velocities()
         self._torque = self.DeclareVectorInputPort("joint_torque", nv)
@@ -219,7 +216,7 @@ class DriverGravity(LeafSystem):
         plant, plant_context = self._plant, self._plant_context
         plant.SetPositions(plant_context, self._state.Eval(context)[: plant.num_positions()])
         gravity = plant.CalcGravityGeneralizedForces(plant_context)
-        output.SetFromVector(self._torque.Eval(context) + self._sign * gravity)
+        output.SetFromVector(self._torque.Eval(context) + gravity)
 
 
 class ToolTipKinematics(LeafSystem):

@@ -11,7 +11,7 @@ ports, so that the simulated and the hardware loops are one code path::
                           (the driver's gravity compensation: an arm without gravity)
     controller side:  lcmt_iiwa_status --> IiwaStatusReceiver --> arm_state, ToolTipKinematics
                       lcmt_force_torque --> ForceTorqueReceiver --> LinkWatchdog --> measured_force
-                      controller half --joint_torque--> DriverGravity(remove)
+                      controller half --joint_torque--> DriverGravity
                           --> IiwaCommandSender (position and torque) --> lcmt_iiwa_command
 
 Status and force messages leave :data:`MESSAGE_LEAD` before each control sample, so that a
@@ -195,7 +195,7 @@ def add_controller_side(
     for name, port in sources.items():
         for consumer in controller.inputs[name]:
             connect(port, consumer)
-    gravity = add("gravity_removed", DriverGravity(arm_model, "remove"))
+    gravity = add("gravity_removed", DriverGravity(arm_model))
     connect(controller.outputs["joint_torque"], gravity.GetInputPort("joint_torque"))
     connect(arm_state.get_output_port(), gravity.GetInputPort("arm_state"))
     systems["command_publisher"], relay = _add_command_sender(
