@@ -264,6 +264,22 @@ def test_run_refuses_an_existing_log(run_cli, tmp_path):
     assert code == 2 and "--overwrite" in err and existing.read_bytes() == b"kept"
 
 
+def test_force_reading_encodes_as_the_generated_lcm_encoder_does():
+    from pydrake.common.value import AbstractValue
+    from pydrake.systems.framework import BasicVector
+
+    from drake_aob.hardware.messages import ForceTorqueSerializer
+
+    serializer = ForceTorqueSerializer()
+    data = serializer.Serialize(AbstractValue.Make(BasicVector([1.625, 1_700_000_000.123456])))
+    message = lcmt_force_torque()
+    message.timestamp, message.fz = 1_700_000_000_123_456, 1.625
+    assert data == message.encode()
+    decoded = serializer.CreateDefaultValue()
+    serializer.Deserialize(data, decoded)
+    assert list(decoded.get_value().get_value()) == [1.625, 1_700_000_000.123456]
+
+
 def test_restamping_replaces_only_the_utime():
     command = lcmt_panda_command()
     command.utime, command.num_joint_torque, command.joint_torque = 5, 2, [1.5, -2.0]

@@ -73,11 +73,18 @@ class ForceTorqueSerializer(SerializerInterface):
         message = lcmt_force_torque.decode(buffer)
         abstract_value.get_mutable_value().SetFromVector([message.fz, message.timestamp * 1e-6])
 
+    #: The whole encoded message: fingerprint, timestamp (int64), fx ... tz (doubles),
+    #: big-endian. Packed at once: the generated encoder builds a Python message first,
+    #: several times the cost, once a period in the stand-in.
+    _ENCODED = struct.Struct(">8sq6d")
+
     def Serialize(self, abstract_value: AbstractValue) -> bytes:
         force, stamp = abstract_value.get_value().get_value()
-        message = lcmt_force_torque()
-        message.timestamp, message.fz = round(stamp * 1e6), float(force)
-        return message.encode()
+        return self._ENCODED.pack(
+            lcmt_force_torque._get_packed_fingerprint(),
+            round(stamp * 1e6),
+            *(0.0, 0.0, float(force), 0.0, 0.0, 0.0),
+        )
 
 
 class ForceTorqueSender(LeafSystem):
