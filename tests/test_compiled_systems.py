@@ -8,12 +8,16 @@ import pytest
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_aob.errors import InvalidParameterError
-from drake_aob.motion import HeartMotion
+from drake_aob.motion import Breathing, HeartMotion
 from drake_aob.scenarios import experiment
 from drake_aob.scenarios.builder import build_closed_loop
 from drake_aob.scenarios.scenario import preset
 from drake_aob.systems.arm import PROBE_DOWN_CONFIGURATION, add_probe_arm
-from drake_aob.systems.disturbance import DisturbanceSource, SampledDisturbance
+from drake_aob.systems.disturbance import (
+    DisturbanceSource,
+    SampledDisturbance,
+    SinusoidalDisturbance,
+)
 from drake_aob.systems.force_sensor import (
     ForceSensor,
     SampledForceSensor,
@@ -141,6 +145,19 @@ def test_sampled_disturbance_is_the_motion_at_every_sample_and_close_between():
     for time in np.arange(0.0005, 2.0, 0.0371):
         difference = surface(sampled, contexts[0], time) - surface(reference, contexts[1], time)
         assert abs(difference[0]) < 1e-9 and abs(difference[1]) < 1e-6
+
+
+def test_sinusoidal_disturbance_is_the_breathing_motion_at_any_time():
+    motion = Breathing(amplitude=0.004, frequency=0.3)
+    compiled, reference = SinusoidalDisturbance(motion, 0.04), DisturbanceSource(motion, 0.04)
+    contexts = compiled.CreateDefaultContext(), reference.CreateDefaultContext()
+    # Inner stages and samples alike, and long past any precomputed horizon.
+    for time in (0.0, 0.0005, 0.517, 1.999, 61.2345, 3600.0):
+        surfaces = []
+        for system, context in zip((compiled, reference), contexts, strict=True):
+            context.SetTime(time)
+            surfaces.append(system.GetOutputPort("surface_state").Eval(context))
+        np.testing.assert_allclose(surfaces[0], surfaces[1], rtol=0, atol=1e-15)
 
 
 def test_sampled_sensor_reads_what_the_python_sensor_reads_at_every_tick():

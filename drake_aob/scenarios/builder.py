@@ -71,7 +71,11 @@ from drake_aob.systems.baseline_controllers import (
     ImpedanceForceController,
     PiForceController,
 )
-from drake_aob.systems.disturbance import DisturbanceSource, SampledDisturbance
+from drake_aob.systems.disturbance import (
+    DisturbanceSource,
+    SampledDisturbance,
+    SinusoidalDisturbance,
+)
 from drake_aob.systems.faults import FaultySensor, FaultyToolPosition
 from drake_aob.systems.force_sensor import ForceSensor, SampledForceSensor
 from drake_aob.systems.motion_feedforward import SurfaceMotionFeedforward
@@ -536,8 +540,9 @@ def add_plant_half(
     """Add the scenario's plant half to ``builder`` (see :class:`PlantHalf`).
 
     With ``unbounded`` the half runs for as long as it is stepped, not for the scenario's
-    duration (the stand-in robot): its surface motion and sensor noise are the Python sources
-    (the compiled ones are precomputed over the duration, then hold still).
+    duration (the stand-in robot): its surface motion and sensor noise are not precomputed
+    (the sampled sources cover the duration, then hold still): the breathing motion is
+    Drake's ``Sine``, the others and the noise their Python sources.
     """
     T = _checked(scenario)
     tissue_model = simulated_tissue(scenario)
@@ -610,6 +615,8 @@ def add_plant_half(
         surface_port = "surface_pose"
     elif sampled:
         source = SampledDisturbance(motion, surface, scenario.duration, T)
+    elif compiled and isinstance(motion, Breathing):  # unbounded or longer than sampled
+        source = SinusoidalDisturbance(motion, surface)
     else:
         source = DisturbanceSource(motion, surface)
     systems["disturbance"] = disturbance = builder.AddNamedSystem("disturbance", source)

@@ -7,11 +7,17 @@ import math
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem_
-from pydrake.systems.primitives import TrajectorySource
+from pydrake.systems.primitives import (
+    Adder,
+    ConstantVectorSource,
+    Multiplexer,
+    Sine,
+    TrajectorySource,
+)
 from pydrake.systems.scalar_conversion import TemplateSystem
 from pydrake.trajectories import PiecewisePolynomial
 
-from drake_aob.motion import SurfaceMotion
+from drake_aob.motion import TWO_PI, Breathing, SurfaceMotion
 
 
 # float and AutoDiffXd only: the arithmetic is not symbolic (Expression is not offered).
@@ -91,4 +97,42 @@ class SampledDisturbance(Diagram):
             "surface_trajectory", TrajectorySource(surface, output_derivative_order=1)
         )
         builder.ExportOutput(source.get_output_port(), "surface_state")
+        builder.BuildInto(self)
+
+
+class SinusoidalDisturbance(Diagram):
+    """The :class:`DisturbanceSource`'s surface for a :class:`~drake_aob.motion.Breathing`
+    motion, carried by Drake's C++ ``Sine``: for as long as the simulation runs (nothing is
+    precomputed), as the stand-in robot needs.
+
+    ``z_s = nominal_height + A sin(w t)``, ``z_s' = A w cos(w t)`` with ``w = 2 pi f``: the
+    ``Sine`` primitive's value and first derivative.
+
+    Input ports:   none
+    Output ports:  surface_state [z_s; z_s'] (m, m/s)
+    State:         none
+
+    Args:
+        motion: the breathing motion (amplitude A, m; frequency f, Hz).
+        nominal_height: surface height at t = 0, m.
+    """
+
+    def __init__(self, motion: Breathing, nominal_height: float) -> None:
+        super().__init__()
+        self.motion = motion
+        self.nominal_height = nominal_height
+        builder = DiagramBuilder()
+        sine = builder.AddNamedSystem(
+            "breathing", Sine(motion.amplitude, TWO_PI * motion.frequency, 0.0, 1)
+        )
+        state = builder.AddNamedSystem("surface_rates", Multiplexer([1, 1]))
+        builder.Connect(sine.get_output_port(0), state.get_input_port(0))
+        builder.Connect(sine.get_output_port(1), state.get_input_port(1))
+        nominal = builder.AddNamedSystem(
+            "nominal_height", ConstantVectorSource([nominal_height, 0.0])
+        )
+        surface = builder.AddNamedSystem("surface", Adder(2, 2))
+        builder.Connect(state.get_output_port(), surface.get_input_port(0))
+        builder.Connect(nominal.get_output_port(), surface.get_input_port(1))
+        builder.ExportOutput(surface.get_output_port(), "surface_state")
         builder.BuildInto(self)
