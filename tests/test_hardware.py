@@ -28,7 +28,7 @@ from drake import (
 )
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.lcm import LcmInterfaceSystem
 
 from drake_aob.design.safety import HOLD, MODES
@@ -36,7 +36,12 @@ from drake_aob.errors import InvalidParameterError
 from drake_aob.hardware.lcmlog import CONTROLLER_CHANNEL, read_controller_trace, read_lcm_log
 from drake_aob.hardware.link import FaultyLink, parse_link_fault
 from drake_aob.hardware.messages import iiwa_status_message, message_utime, restamped
-from drake_aob.hardware.processes import Channels, add_robot_side, simulate_lockstep
+from drake_aob.hardware.processes import (
+    Channels,
+    add_robot_side,
+    build_lockstep,
+    simulate_lockstep,
+)
 from drake_aob.hardware.realtime import (
     HOLD_TIME,
     RETRACT_TIME,
@@ -85,6 +90,24 @@ def test_lockstep_over_memq_follows_the_single_diagram(arm):
     assert difference[settled].max() < 0.01
     # Without a link fault the watchdog never fired.
     assert logs["link_status"][1][1, -1] == 0
+
+
+def test_lockstep_applies_commands_without_a_step_of_their_own():
+    scenario = short_breathing()
+    lockstep = build_lockstep(scenario, PROBE_ARM)
+    simulator = Simulator(lockstep.diagram, lockstep.create_context())
+    ApplySimulatorConfig(scenario.simulator, simulator)
+
+    def carry(context):
+        lockstep.pump(context.get_time())
+        return EventStatus.Succeeded()
+
+    simulator.set_monitor(carry)
+    simulator.Initialize()
+    simulator.AdvanceTo(0.02)
+    # Per period: up to the messages' lead, the controller's subscribers' update at it, then
+    # to the sample; the robot's command (a fixed input set by pump) adds no fourth.
+    assert simulator.get_num_steps_taken() == 3 * 20
 
 
 def test_lockstep_dropped_status_makes_the_supervisor_hold():

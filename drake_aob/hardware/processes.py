@@ -46,7 +46,12 @@ from pydrake.manipulation import (
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, EventStatus
-from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
+from pydrake.systems.lcm import (
+    LcmInterfaceSystem,
+    LcmPublisherSystem,
+    LcmSubscriberSystem,
+    _Serializer_,
+)
 from pydrake.systems.primitives import (
     ConstantVectorSource,
     Demultiplexer,
@@ -65,6 +70,7 @@ from drake_aob.hardware.messages import (
     ReadingReceiver,
     ToolTipKinematics,
     UtimeSerializer,
+    message_utime,
     restamped,
 )
 from drake_aob.hardware.robots import FORCE_CHANNEL, RobotDriver
@@ -295,6 +301,46 @@ def _add_command_sender(
     return publisher, relay
 
 
+class CommandInput:
+    """Feeds the stand-in Diagram's ``command`` input port the newest command that arrived on
+    ``lcm``, decoded by Drake's C++ serializer into the port's fixed value.
+
+    Why not an ``LcmSubscriberSystem``: the update it makes when a message arrives happens at
+    the start of the Simulator's step, as an event of its own, which costs an integrator step
+    of its own each period (half the stand-in's time; a quarter of the lockstep Diagram's); a
+    fixed input changes only the torque the next step integrates, as the subscriber's update
+    does.
+
+    Args:
+        port: the Diagram's ``command`` input port (see ``add_robot_side(lcm=None)``).
+        context: the Diagram's context the Simulator steps.
+        driver: the robot's driver (its command message type).
+        lcm: the bus the commands arrive on.
+        channel: their channel.
+    """
+
+    def __init__(self, port, context, driver: RobotDriver, lcm: DrakeLcm, channel: str):
+        # The C++ serializer LcmSubscriberSystem.Make(use_cpp_serializer=True) takes.
+        self._serializer = _Serializer_[COMMAND_MESSAGES[driver.messages]]()
+        self._value = port.FixValue(context, self._serializer.CreateDefaultValue())
+        self._lcm, self._newest = lcm, None
+        #: The newest command's ``utime``, s (None before the first).
+        self.stamp: float | None = None
+        lcm.Subscribe(channel, self._keep)
+
+    def _keep(self, data: bytes) -> None:
+        self._newest = data
+
+    def apply(self) -> bool:
+        """Take the commands that have arrived, apply the newest; whether there was one."""
+        self._lcm.HandleSubscriptions(0)
+        if self._newest is None:
+            return False
+        self._serializer.Deserialize(self._newest, self._value.GetMutableData())
+        self.stamp, self._newest = message_utime(self._newest) * 1e-6, None
+        return True
+
+
 @dataclass
 class RobotSide:
     """The plant half behind the messages of its driver and its force sensor.
@@ -440,12 +486,22 @@ class Lockstep:
     loggers: dict[str, VectorLogSink]
     _robot_lcm: DrakeLcm = field(repr=False)
     _bus: DrakeLcm = field(repr=False)
+    _driver: RobotDriver = field(repr=False)
+    _channels: Channels = field(repr=False)
     _clock: list[float] = field(default_factory=lambda: [0.0], repr=False)
+    _command: CommandInput | None = field(default=None, repr=False)
 
     def create_context(self) -> Context:
         """The initial conditions, with the robot's first status and force on the bus (as
         ``run`` waits for them before it starts)."""
         context = self.diagram.CreateDefaultContext()
+        self._command = CommandInput(
+            self.diagram.GetInputPort("command"),
+            context,
+            self._driver,
+            self._bus,
+            self._channels.command,
+        )
         self.robot.set_initial_conditions(context)
         arm = self.robot.plant.arm
         state = arm.GetPositionsAndVelocities(arm.GetMyContextFromRoot(context))
@@ -459,10 +515,13 @@ class Lockstep:
         return context
 
     def pump(self, time: float) -> None:
-        """Carry what the robot published to the controller's bus (a simulator monitor)."""
+        """Carry what the robot published to the controller's bus, and the controller's
+        newest command to the robot (a simulator monitor, after each step)."""
         self._clock[0] = time
         self._robot_lcm.HandleSubscriptions(0)
         self.link.flush(time)
+        if self._command is not None:
+            self._command.apply()
 
 
 def build_lockstep(
@@ -480,7 +539,8 @@ def build_lockstep(
     # First: it polls the bus when the step's events are computed, before the subscribers
     # look for new messages (added after them, a message would wait one more step).
     builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(bus))
-    robot = add_robot_side(builder, scenario, driver, bus, robot_bus, channels, clock="simulation")
+    # The robot's commands through a fixed input (CommandInput, fed by pump), not a subscriber.
+    robot = add_robot_side(builder, scenario, driver, None, robot_bus, channels, clock="simulation")
     # As simulate starts: touching the unloaded tissue, the controller in charge.
     controller = add_controller_side(
         builder,
@@ -516,7 +576,9 @@ def build_lockstep(
         robot_bus.Subscribe(
             channel, lambda data, channel=channel: link.send(channel, data, clock[0])
         )
-    return Lockstep(diagram, robot, controller, link, loggers, robot_bus, bus, clock)
+    return Lockstep(
+        diagram, robot, controller, link, loggers, robot_bus, bus, driver, channels, clock
+    )
 
 
 def simulate_lockstep(

@@ -27,17 +27,17 @@ from pydrake.lcm import DrakeLcm
 from pydrake.manipulation import PandaControlMode
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.lcm import LcmInterfaceSystem, _Serializer_
+from pydrake.systems.lcm import LcmInterfaceSystem
 from pydrake.systems.primitives import LogVectorOutput
 
 from drake_aob.design.safety import FAULTS, MODES
 from drake_aob.errors import DrakeAobError
 from drake_aob.hardware.lcmlog import CONTROLLER_CHANNEL, LcmLogWriter, trace_message
 from drake_aob.hardware.link import FaultyLink, LinkFault
-from drake_aob.hardware.messages import message_utime, restamped
+from drake_aob.hardware.messages import restamped
 from drake_aob.hardware.processes import (
-    COMMAND_MESSAGES,
     Channels,
+    CommandInput,
     ControllerSide,
     RobotSide,
     add_controller_side,
@@ -431,45 +431,6 @@ def _control(process, duration, retract_time, report, status, arrivals, writer=N
         }
     )
     return interrupted
-
-
-class CommandInput:
-    """Feeds the stand-in Diagram's ``command`` input port the newest command that arrived on
-    ``lcm``, decoded by Drake's C++ serializer into the port's fixed value.
-
-    Why not an ``LcmSubscriberSystem``: the update it makes when a message arrives happens at
-    the start of the Simulator's step, as an event of its own, which costs a second
-    integrator step each period (half the stand-in's time); a fixed input changes only the
-    torque the one step of the period integrates, as the subscriber's update does.
-
-    Args:
-        port: the Diagram's ``command`` input port (see ``add_robot_side(lcm=None)``).
-        context: the Diagram's context the Simulator steps.
-        driver: the robot's driver (its command message type).
-        lcm: the bus the commands arrive on.
-        channel: their channel.
-    """
-
-    def __init__(self, port, context, driver: RobotDriver, lcm: DrakeLcm, channel: str):
-        # The C++ serializer LcmSubscriberSystem.Make(use_cpp_serializer=True) takes.
-        self._serializer = _Serializer_[COMMAND_MESSAGES[driver.messages]]()
-        self._value = port.FixValue(context, self._serializer.CreateDefaultValue())
-        self._lcm, self._newest = lcm, None
-        #: The newest command's ``utime``, s (None before the first).
-        self.stamp: float | None = None
-        lcm.Subscribe(channel, self._keep)
-
-    def _keep(self, data: bytes) -> None:
-        self._newest = data
-
-    def apply(self) -> bool:
-        """Take the commands that have arrived, apply the newest; whether there was one."""
-        self._lcm.HandleSubscriptions(0)
-        if self._newest is None:
-            return False
-        self._serializer.Deserialize(self._newest, self._value.GetMutableData())
-        self.stamp, self._newest = message_utime(self._newest) * 1e-6, None
-        return True
 
 
 @dataclass
