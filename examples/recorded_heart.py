@@ -1,8 +1,9 @@
 """Heart motion that nobody here made: every controller on every test bed, and the tuning search.
 
     python examples/recorded_heart.py [--plots DIR] [--overwrite] [--workers 2] [--quick]
-        [--testbeds NAME,...] [--rates MODE,...]
+        [--testbeds NAME,...] [--rates MODE,...] [--controllers NAME,...]
     python examples/recorded_heart.py --tune [--plots DIR] [--overwrite] [--quick]
+    python examples/recorded_heart.py --tune-robust [--quick]
 
 The first form runs, in Drake, the paper's AOB, the periodic AOB (known, tracked and blind rates)
 and the new design (the periodic AOB re-tuned for recorded motion with the surface-motion
@@ -17,14 +18,24 @@ and the synthetic heart's instantaneous rate; for the recordings, which have no 
 spectral peak of the whole record, so their errors include their own beat-to-beat variation):
 the tracker's heart lock time (the first logged sample with the heart locked) and its error
 after the lock, the blind estimator's error after 10 s (it has no lock), as median / p95 / max.
---testbeds and --rates run a part (the paper's AOB runs only without --rates). --plots writes
-the force errors on the in-vivo recording.
+--testbeds and --rates run a part (the paper's AOB runs only without --rates); --controllers
+NAME,... runs only those named controllers, and is how ``aob_feedforward_robust`` (not in the
+default table) is run, in the same rate modes. --plots writes the force errors on the in-vivo
+recording.
 
 --tune repeats the design search behind the new design on the design-time simulation: the
 paper's and the periodic AOB over rise time and covariances, each without and with the
 feed-forward, judged on all seven test beds, and prints the best design of each family that
 keeps PM >= 30 deg and GM >= 2 nominal and with beta doubled, and the Pareto front of
 compensation against the beta mismatch tolerated.
+
+--tune-robust repeats the search behind ``aob_feedforward_robust``: the feed-forward's tuning
+(jerk PSD, and the inverse model's beta and alpha factors) on the periodic AOB's default
+tuning, held to the paper's worst-case criterion (PM >= 30 deg and GM >= 2 for each of alpha,
+beta and gamma, and all three, from x0.5 to x2; at 1.2 Hz), and judged among the designs that
+meet it by the worst compensation over all seven test beds (the design-time simulation, as
+--tune). It prints every candidate's worst-case margins, the tuning it picks, and how that
+compares with the shipped ``ROBUST_TUNING``.
 """
 
 from __future__ import annotations
@@ -36,16 +47,25 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_aob.design.motion_feedforward import ROBUST_TUNING
 from drake_aob.plots.design import plot_pareto_front
 from drake_aob.plots.experiments import plot_force_errors
 from drake_aob.scenarios.builder import surface_motion
 from drake_aob.studies.design_search import (
     best_meeting_constraint,
+    best_robust,
     default_grid,
     pareto_front,
+    robust_grid,
+    robust_search,
     search,
 )
-from drake_aob.studies.drake_runs import DEFAULT_ROWS, run_testbeds, testbed_scenario
+from drake_aob.studies.drake_runs import (
+    DEFAULT_ROWS,
+    ROBUST_ROWS,
+    run_testbeds,
+    testbed_scenario,
+)
 from drake_aob.studies.testbeds import default_testbeds
 
 #: The run windows of --quick (seconds).
@@ -114,11 +134,18 @@ def drake_table(
     quick: bool,
     names: list[str] | None = None,
     rates: list[str] | None = None,
+    controllers: list[str] | None = None,
 ) -> None:
     beds = default_testbeds()[-1:] if quick else default_testbeds()
     if names:
         beds = [bed for bed in default_testbeds() if bed.name in names]
-    rows = [row for row in DEFAULT_ROWS if rates is None or row.rates in rates]
+    candidates = DEFAULT_ROWS if controllers is None else DEFAULT_ROWS + ROBUST_ROWS
+    rows = [
+        row
+        for row in candidates
+        if (rates is None or row.rates in rates)
+        and (controllers is None or row.controller in controllers)
+    ]
     options = QUICK_WINDOW | {"acquisition_start": 0.5} if quick else {}
     print(f"simulating the controllers on {len(beds)} test beds in Drake...", flush=True)
     start = time.perf_counter()
@@ -207,9 +234,96 @@ def tune(path: Path | None, quick: bool) -> None:
         print(f"wrote {path}")
 
 
+def tune_robust(quick: bool) -> None:
+    beds = default_testbeds()[-1:] if quick else default_testbeds()
+    # --quick: the shipped tuning and the same with the design tissue's beta; 2 s runs, and
+    # the margins at the range's ends only.
+    grid = (
+        robust_grid(
+            (ROBUST_TUNING.jerk_psd,),
+            (ROBUST_TUNING.model_beta_factor, 1.0),
+            (ROBUST_TUNING.model_alpha_factor,),
+        )
+        if quick
+        else robust_grid()
+    )
+    options = QUICK_WINDOW | {"factors": (0.5, 2.0)} if quick else {}
+    start = time.perf_counter()
+    print(
+        f"robust search: {len(grid)} feed-forward tunings of the periodic AOB (rise "
+        "0.04 s, q/Hz 1e-8): worst-case margins over x0.5-x2 of alpha, beta, gamma and all "
+        f"three, then compensation on {len(beds)} test beds (design-time simulation)",
+        flush=True,
+    )
+
+    def progress(done: int) -> None:
+        if done % max(1, len(grid) // 10) == 0 or done == len(grid):
+            print(f"  {done}/{len(grid)} tunings, {time.perf_counter() - start:.0f} s", flush=True)
+
+    results = robust_search(grid, beds, progress=progress, **options)
+    names = [bed.name for bed in beds]
+    print(f"\n{len(results)} tunings in {time.perf_counter() - start:.0f} s")
+    print(
+        "worst-case margins (over the range's ends alone where those miss) and worst "
+        "compensation (miss: fails the criterion)"
+    )
+    print("  jerk PSD  model beta  alpha   worst PM (deg) at       worst GM at          worst %")
+    for r in results:
+        c, w = r.candidate, r.worst_case
+        pm_case, pm_factor = w.phase_margin_at
+        gm_case, gm_factor = w.gain_margin_at
+        score = f"{100 * r.worst():6.1f}" if r.meets_criterion else "  miss"
+        print(
+            f"  {c.jerk_psd:8.0e}  x{c.model_beta_factor:<9g} x{c.model_alpha_factor:<5g}"
+            f"{w.phase_margin_deg:6.1f} {pm_case} x{pm_factor:<6.3g}"
+            f"{w.gain_margin:6.2f} {gm_case} x{gm_factor:<6.3g}  {score}"
+        )
+    best = best_robust(results)
+    if best is None:
+        print("\nno tuning meets the criterion")
+        return
+    c, w = best.candidate, best.worst_case
+    print(
+        f"\npicked: jerk PSD {c.jerk_psd:g}, model beta x{c.model_beta_factor:g}, alpha "
+        f"x{c.model_alpha_factor:g}: worst PM {w.phase_margin_deg:.1f} deg, GM "
+        f"{w.gain_margin:.2f}; worst compensation {100 * best.worst():.1f} %"
+    )
+    print("  " + "  ".join(f"{n} {100 * best.compensation[n][0]:.1f}" for n in names))
+    shipped = (
+        ROBUST_TUNING.jerk_psd,
+        ROBUST_TUNING.model_beta_factor,
+        ROBUST_TUNING.model_alpha_factor,
+    )
+    picked = (c.jerk_psd, c.model_beta_factor, c.model_alpha_factor)
+    if picked == shipped:
+        print("the shipped ROBUST_TUNING (aob_feedforward_robust)")
+        return
+    ours = [
+        r
+        for r in results
+        if (r.candidate.jerk_psd, r.candidate.model_beta_factor, r.candidate.model_alpha_factor)
+        == shipped
+    ]
+    if ours and ours[0].meets_criterion:
+        print(
+            f"not the shipped ROBUST_TUNING (jerk PSD {shipped[0]:g}, beta x{shipped[1]:g}, "
+            f"alpha x{shipped[2]:g}): worst compensation {100 * ours[0].worst():.1f} %"
+        )
+    elif ours:
+        print("not the shipped ROBUST_TUNING, which misses the criterion here")
+    else:
+        print("not the shipped ROBUST_TUNING, which is not in this grid")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--tune", action="store_true", help="repeat the design search")
+    mode = parser.add_mutually_exclusive_group()
+    mode.add_argument("--tune", action="store_true", help="repeat the design search")
+    mode.add_argument(
+        "--tune-robust",
+        action="store_true",
+        help="repeat the worst-case search behind aob_feedforward_robust (prints its pick)",
+    )
     parser.add_argument("--plots", type=Path, metavar="DIR", help="write the figures here")
     parser.add_argument("--overwrite", action="store_true")
     parser.add_argument("--workers", type=int, default=2, help="processes (default 2)")
@@ -229,12 +343,30 @@ def main() -> None:
         metavar="MODE,...",
         help="only the periodic rows with these rates (known, tracked, estimated)",
     )
+    controller_names = list(dict.fromkeys(row.controller for row in DEFAULT_ROWS + ROBUST_ROWS))
+    parser.add_argument(
+        "--controllers",
+        type=lambda text: text.split(","),
+        metavar="NAME,...",
+        help=f"only these controllers (of {', '.join(controller_names)}; "
+        "aob_feedforward_robust runs only when named)",
+    )
     arguments = parser.parse_args()
     unknown = set(arguments.testbeds or ()) - set(names)
     if unknown:
         parser.error(f"--testbeds: unknown {', '.join(sorted(unknown))}; give some of {names}")
     if set(arguments.rates or ()) - {"known", "tracked", "estimated"}:
         parser.error("--rates: give some of known, tracked, estimated")
+    unknown = set(arguments.controllers or ()) - set(controller_names)
+    if unknown:
+        parser.error(
+            f"--controllers: unknown {', '.join(sorted(unknown))}; give some of {controller_names}"
+        )
+    if arguments.tune_robust:
+        if arguments.plots is not None:
+            parser.error("--tune-robust writes no figure: leave out --plots")
+        tune_robust(arguments.quick)
+        return
     path = None
     if arguments.plots is not None:
         # Checked before the work (minutes), not after it.
@@ -246,7 +378,14 @@ def main() -> None:
     if arguments.tune:
         tune(path, arguments.quick)
     else:
-        drake_table(arguments.workers, path, arguments.quick, arguments.testbeds, arguments.rates)
+        drake_table(
+            arguments.workers,
+            path,
+            arguments.quick,
+            arguments.testbeds,
+            arguments.rates,
+            arguments.controllers,
+        )
 
 
 if __name__ == "__main__":

@@ -12,6 +12,14 @@ loop, feed-forward path included (:func:`~drake_aob.design.loop_transfer.loop_tr
 
 The families: the paper's AOB (rise time, Qp), the periodic AOB (rise time, Qp, oscillator
 covariance), each with or without the surface-motion feed-forward (jerk PSD).
+
+The **robust search** (:func:`robust_search`) holds a design to the paper's worst-case criterion
+instead: PM >= 30 deg and GM >= 2 for each of alpha, beta and gamma, and all three together,
+from x0.5 to x2 (:func:`~drake_aob.design.robustness.worst_case_margins`), and among the designs
+that meet it picks the best worst-case compensation over the test beds. Its grid
+(:func:`robust_grid`) is the feed-forward's tuning, jerk PSD and the inverse model's beta and
+alpha factors, on the periodic AOB's default tuning: the search behind
+``aob_feedforward_robust``.
 """
 
 from __future__ import annotations
@@ -40,7 +48,13 @@ from drake_aob.design.motion_feedforward import (
     design_motion_feedforward,
 )
 from drake_aob.design.plant import ContactPlant
-from drake_aob.design.robustness import mismatched_tissue
+from drake_aob.design.robustness import (
+    WORST_CASE_FACTORS,
+    WORST_CASE_RANGE,
+    WorstCase,
+    mismatched_tissue,
+    worst_case_margins,
+)
 from drake_aob.errors import DesignError
 from drake_aob.numerics import single_threaded_blas
 from drake_aob.studies.testbeds import TestBed
@@ -72,17 +86,31 @@ class Candidate:
         settings: ``(name, value)`` pairs for
             :func:`~drake_aob.design.controllers.build_force_controller`.
         jerk_psd: the feed-forward's tracker PSD, m^2/s^5 (None: no feed-forward).
+        model_beta_factor, model_alpha_factor: the feed-forward's inverse model against the
+            design tissue (:class:`~drake_aob.design.motion_feedforward.FeedforwardTuning`).
     """
 
     kind: str
     settings: tuple[tuple[str, float], ...]
     jerk_psd: float | None = None
+    model_beta_factor: float = 1.0
+    model_alpha_factor: float = 1.0
 
     @classmethod
-    def of(cls, kind: str, jerk_psd: float | None = None, **settings: float) -> Candidate:
+    def of(
+        cls,
+        kind: str,
+        jerk_psd: float | None = None,
+        *,
+        model_beta_factor: float = 1.0,
+        model_alpha_factor: float = 1.0,
+        **settings: float,
+    ) -> Candidate:
         if kind.startswith("aob"):
             settings = {"qx": QX, "r": R, **settings}
-        return cls(kind, tuple(sorted(settings.items())), jerk_psd)
+        return cls(
+            kind, tuple(sorted(settings.items())), jerk_psd, model_beta_factor, model_alpha_factor
+        )
 
     @property
     def family(self) -> str:
@@ -95,6 +123,10 @@ class Candidate:
         text = ", ".join(f"{SETTING_LABELS.get(n, n)} {v:g}" for n, v in shown.items())
         if self.jerk_psd is not None:
             text += f", jerk PSD {self.jerk_psd:g}"
+            if (self.model_beta_factor, self.model_alpha_factor) != (1.0, 1.0):
+                text += (
+                    f", model beta x{self.model_beta_factor:g} alpha x{self.model_alpha_factor:g}"
+                )
         return text
 
     def build(
@@ -110,7 +142,11 @@ class Candidate:
                 plant.tissue,
                 plant.velocity_gain,
                 plant.sample_period,
-                FeedforwardTuning(jerk_psd=self.jerk_psd),
+                FeedforwardTuning(
+                    jerk_psd=self.jerk_psd,
+                    model_beta_factor=self.model_beta_factor,
+                    model_alpha_factor=self.model_alpha_factor,
+                ),
             )
         return design, feedforward
 
@@ -179,6 +215,24 @@ def tolerated_mismatch(
     return tolerated
 
 
+#: The rates at which a design's robustness is read (the synthetic heart's, as the heart preset).
+DESIGN_RATES = {"respiration": 0.2, "heart": 1.2}
+
+
+def _compensation(design, feedforward, bed, duration, metrics_start, noise_std, seed):
+    """(p2p, RMS) compensation ratios of the design-time simulation on ``bed``."""
+    run = simulate_analytic(
+        design,
+        bed.motion(),
+        duration=duration,
+        metrics_start=metrics_start,
+        noise_std=noise_std,
+        seed=seed,
+        feedforward=feedforward,
+    )
+    return run.compensation_ratio, run.compensation_ratio_rms
+
+
 def evaluate(
     candidate: Candidate,
     testbeds: Sequence[TestBed],
@@ -205,17 +259,10 @@ def evaluate(
                         and m.phase_margin_deg >= MIN_PHASE_MARGIN
                         and m.gain_margin >= MIN_GAIN_MARGIN
                     )
-                run = simulate_analytic(
-                    design,
-                    bed.motion(),
-                    duration=duration,
-                    metrics_start=metrics_start,
-                    noise_std=noise_std,
-                    seed=seed,
-                    feedforward=feedforward,
+                compensation[bed.name] = _compensation(
+                    design, feedforward, bed, duration, metrics_start, noise_std, seed
                 )
-                compensation[bed.name] = (run.compensation_ratio, run.compensation_ratio_rms)
-            reference, feedforward = candidate.build(plant, {"respiration": 0.2, "heart": 1.2})
+            reference, feedforward = candidate.build(plant, DESIGN_RATES)
             tolerated = tolerated_mismatch(reference, feedforward, plant)
         except DesignError:
             return None
@@ -272,6 +319,124 @@ def default_grid() -> list[Candidate]:
                 )
             )
     return candidates
+
+
+def meets_worst_case(worst: WorstCase) -> bool:
+    """The paper's worst-case criterion: PM >= 30 deg and GM >= 2 everywhere ``worst`` covers."""
+    return worst.phase_margin_deg >= MIN_PHASE_MARGIN and worst.gain_margin >= MIN_GAIN_MARGIN
+
+
+@dataclass(frozen=True)
+class RobustResult:
+    """A candidate of the robust search.
+
+    Attributes:
+        candidate: the design.
+        worst_case: its worst-case margins (at :data:`DESIGN_RATES`); over the range's two ends
+            only when those already miss the criterion (the rest is then not computed).
+        meets_criterion: :func:`meets_worst_case` over every factor of the search.
+        compensation: {test bed: (p2p ratio, RMS ratio)}, for the candidates that meet the
+            criterion only (empty otherwise).
+    """
+
+    candidate: Candidate
+    worst_case: WorstCase | None
+    meets_criterion: bool
+    compensation: dict[str, tuple[float, float]]
+
+    def worst(self) -> float:
+        """The smallest p2p compensation ratio over the test beds."""
+        return min(p2p for p2p, _ in self.compensation.values())
+
+
+def robust_grid(
+    jerk_psds: Sequence[float] = (1e4, 3e4, 1e5),
+    model_beta_factors: Sequence[float] = (0.5, 0.6, 0.7, 0.8, 1.0),
+    model_alpha_factors: Sequence[float] = (0.7, 0.85, 1.0),
+    *,
+    rise_time: float = 0.040,
+    oscillator_covariance_per_hz: float = 1e-8,
+    qp: float = 1e-10,
+) -> list[Candidate]:
+    """The candidates of ``python examples/recorded_heart.py --tune-robust``: the periodic AOB
+    (default: its default tuning, rise time s, covariances) with the feed-forward over jerk
+    PSD (m^2/s^5) and the inverse model's beta and alpha factors."""
+    return [
+        Candidate.of(
+            "aob_periodic",
+            jerk,
+            model_beta_factor=beta,
+            model_alpha_factor=alpha,
+            rise_time=rise_time,
+            qp=qp,
+            oscillator_covariance_per_hz=oscillator_covariance_per_hz,
+        )
+        for jerk, beta, alpha in itertools.product(
+            jerk_psds, model_beta_factors, model_alpha_factors
+        )
+    ]
+
+
+def evaluate_robust(
+    candidate: Candidate,
+    testbeds: Sequence[TestBed],
+    *,
+    plant: ContactPlant = PHANTOM_PLANT,
+    factors: Sequence[float] = WORST_CASE_FACTORS,
+    duration: float = 20.0,
+    metrics_start: float = 5.0,
+    noise_std: float = 0.02,
+    seed: int = 0,
+) -> RobustResult | None:
+    """The worst-case margins of ``candidate`` over ``factors`` (in every mismatch case) and,
+    if it meets the criterion, its design-time compensation on ``testbeds`` (None if it cannot
+    be designed).
+
+    The range's two ends are checked first: most candidates that miss the criterion miss it
+    there, at a quarter of the cost of every factor."""
+    ends = tuple(factor for factor in factors if factor in WORST_CASE_RANGE)
+    try:
+        with single_threaded_blas():
+            design, feedforward = candidate.build(plant, DESIGN_RATES)
+        worst = worst_case_margins(design, feedforward, plant=plant, factors=ends or factors)
+        if meets_worst_case(worst) and set(ends) != set(factors):
+            worst = worst_case_margins(design, feedforward, plant=plant, factors=factors)
+        if not meets_worst_case(worst):
+            return RobustResult(candidate, worst, False, {})
+        compensation = {}
+        with single_threaded_blas():
+            for bed in testbeds:
+                design, feedforward = candidate.build(plant, bed.rates)
+                compensation[bed.name] = _compensation(
+                    design, feedforward, bed, duration, metrics_start, noise_std, seed
+                )
+    except DesignError:
+        return None
+    return RobustResult(candidate, worst, True, compensation)
+
+
+def robust_search(
+    candidates: Sequence[Candidate],
+    testbeds: Sequence[TestBed],
+    *,
+    progress: Callable[[int], None] | None = None,
+    **options,
+) -> list[RobustResult]:
+    """:func:`evaluate_robust` every candidate, in this process (the margins dominate, and
+    are cheap enough); ``progress`` is called with the number evaluated so far, after each."""
+    results = []
+    for done, candidate in enumerate(candidates, start=1):
+        result = evaluate_robust(candidate, testbeds, **options)
+        if result is not None:
+            results.append(result)
+        if progress is not None:
+            progress(done)
+    return results
+
+
+def best_robust(results: Sequence[RobustResult]) -> RobustResult | None:
+    """The candidate meeting the worst-case criterion with the best worst-case compensation."""
+    return max((r for r in results if r.meets_criterion), key=RobustResult.worst, default=None)
 
 
 def pareto_front(

@@ -48,6 +48,13 @@ DEFAULT_ROWS = (
     ControllerRow("new: feed-forward, tracked rates", "aob_feedforward", "tracked"),
     ControllerRow("new: feed-forward, blind rates", "aob_feedforward", "estimated"),
 )
+#: ``aob_feedforward_robust`` in the same rate modes (``recorded_heart.py --controllers``): not in
+#: the default table, whose published figures are of :data:`DEFAULT_ROWS`.
+ROBUST_ROWS = (
+    ControllerRow("robust: feed-forward, known rates", "aob_feedforward_robust", "known"),
+    ControllerRow("robust: feed-forward, tracked rates", "aob_feedforward_robust", "tracked"),
+    ControllerRow("robust: feed-forward, blind rates", "aob_feedforward_robust", "estimated"),
+)
 #: The rate signals a periodic controller's entry keeps (``rate_signals``).
 RATE_SIGNAL_NAMES = ("respiration_rate", "heart_rate", "rhythms_locked")
 

@@ -1,0 +1,67 @@
+"""The robust design search (drake_aob.studies.design_search)."""
+
+from __future__ import annotations
+
+import pytest
+
+from drake_aob.design.motion_feedforward import ROBUST_TUNING
+from drake_aob.design.robustness import worst_case_margins
+from drake_aob.studies.design_search import (
+    PHANTOM_PLANT,
+    Candidate,
+    best_robust,
+    robust_grid,
+    robust_search,
+)
+from drake_aob.studies.testbeds import synthetic
+from drake_aob.tissue.models import KelvinBoltzmann
+
+#: ``aob_feedforward``'s design: the periodic AOB at 0.030 s and 1e-7 per Hz, jerk PSD 1e5,
+#: the feed-forward's model the design tissue.
+FIRST_TUNING = Candidate.of(
+    "aob_periodic", 1e5, rise_time=0.030, qp=1e-10, oscillator_covariance_per_hz=1e-7
+)
+#: The range's two ends only: the search's screen, a quarter of the full check's cost.
+ENDS = (0.5, 2.0)
+
+
+def test_the_robust_grid_holds_the_shipped_tuning_and_builds_its_model():
+    (shipped,) = [
+        c
+        for c in robust_grid()
+        if (c.jerk_psd, c.model_beta_factor, c.model_alpha_factor)
+        == (
+            ROBUST_TUNING.jerk_psd,
+            ROBUST_TUNING.model_beta_factor,
+            ROBUST_TUNING.model_alpha_factor,
+        )
+    ]
+    _, feedforward = shipped.build(PHANTOM_PLANT, {"respiration": 0.2, "heart": 1.2})
+    nominal = PHANTOM_PLANT.tissue
+    assert feedforward.tissue == KelvinBoltzmann(
+        0.85 * nominal.alpha, 0.6 * nominal.beta, nominal.gamma
+    )
+    assert "model beta x0.6 alpha x0.85" in shipped.label
+
+
+def test_the_search_rejects_the_first_tuning_and_picks_one_meeting_the_criterion():
+    from drake_aob.scenarios.builder import controller_design, feedforward_design
+    from drake_aob.scenarios.controllers import apply_controller
+    from drake_aob.scenarios.scenario import preset
+
+    grid = [FIRST_TUNING, *robust_grid((ROBUST_TUNING.jerk_psd,), (0.6,), (0.85,))]
+    results = robust_search(grid, [synthetic()], factors=ENDS, duration=2.0, metrics_start=1.0)
+    first, robust = results
+    # aob_feedforward misses the criterion on tissue softer than its model (PM 22.8 deg with
+    # all three halved), and is not simulated.
+    assert not first.meets_criterion and first.compensation == {}
+    assert first.worst_case.phase_margin_deg < 30.0
+    assert robust.meets_criterion
+    assert best_robust(results) is robust and best_robust([first]) is None
+    # Its margins are those of the controller the scenarios build by name (one tuning).
+    scenario = apply_controller(preset("heart"), "aob_feedforward_robust")
+    design, feedforward = controller_design(scenario), feedforward_design(scenario)
+    reference = worst_case_margins(design, feedforward, factors=ENDS)
+    assert robust.worst_case.phase_margin_deg == pytest.approx(reference.phase_margin_deg, abs=1e-6)
+    assert robust.worst_case.gain_margin == pytest.approx(reference.gain_margin, abs=1e-6)
+    assert 0.5 < robust.worst() <= 1.0
