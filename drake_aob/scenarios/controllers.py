@@ -19,7 +19,8 @@ each name sets the fields of ``controller`` that make it, on top of the preset o
   x0.6 and alpha x0.85): its whole loop keeps PM >= 30 deg and GM >= 2 for each tissue
   parameter, and all three, from x0.5 to x2
   (:func:`~drake_aob.design.robustness.worst_case_margins`), at about ``aob_feedforward``'s
-  steady-state compensation, settling slower after the first contact (the guide's section 6);
+  steady-state compensation, settling slower after the first contact (the guide's section 6;
+  ``python examples/recorded_heart.py --tune-robust`` repeats the search for it);
 * ``aob_tuned``: the paper's AOB with the rise time and Qp that the tuning procedure found;
 * ``aob_elastic``, ``pi``, ``impedance``: the baselines of :mod:`drake_aob.design.controllers`,
   with the settings that ``drake-aob tune``'s procedure found for the motion
