@@ -28,7 +28,9 @@ from drake import (
 )
 from pydrake.common.value import AbstractValue
 from pydrake.lcm import DrakeLcm
-from pydrake.systems.framework import BasicVector, DiagramBuilder
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.framework import BasicVector, DiagramBuilder, EventStatus
+from pydrake.systems.lcm import LcmInterfaceSystem
 from pydrake.systems.primitives import ConstantVectorSource
 
 from drake_aob.design.safety import (
@@ -55,16 +57,25 @@ from drake_aob.hardware.messages import (
 from drake_aob.hardware.processes import (
     Channels,
     add_gravity_removal,
+    add_robot_side,
+    build_lockstep,
     load_arm_model,
     simulate_lockstep,
 )
-from drake_aob.hardware.realtime import HOLD_TIME, build_controller_process, run_controller
+from drake_aob.hardware.realtime import (
+    HOLD_TIME,
+    RETRACT_TIME,
+    TimingReport,
+    build_controller_process,
+    build_robot_process,
+    run_controller,
+)
 from drake_aob.hardware.robots import robot_driver
 from drake_aob.hardware.watchdog import LinkWatchdog
 from drake_aob.scenarios.builder import initial_contact, simulated_tissue
 from drake_aob.scenarios.experiment import simulate
 from drake_aob.scenarios.scenario import preset
-from drake_aob.systems.arm import solve_tool_tip_position
+from drake_aob.systems.arm import ArmKinematics, solve_tool_tip_position
 from drake_aob.systems.safety_supervisor import SafetySupervisor
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -100,6 +111,24 @@ def test_lockstep_over_memq_follows_the_single_diagram(arm):
     assert difference[settled].max() < 0.01
     # Without a link fault the watchdog never fired.
     assert logs["link_status"][1][1, -1] == 0
+
+
+def test_lockstep_applies_commands_without_a_step_of_their_own():
+    scenario = short_breathing()
+    lockstep = build_lockstep(scenario, PROBE_ARM)
+    simulator = Simulator(lockstep.diagram, lockstep.create_context())
+    ApplySimulatorConfig(scenario.simulator, simulator)
+
+    def carry(context):
+        lockstep.pump(context.get_time())
+        return EventStatus.Succeeded()
+
+    simulator.set_monitor(carry)
+    simulator.Initialize()
+    simulator.AdvanceTo(0.02)
+    # Per period: up to the messages' lead, the controller's subscribers' update at it, then
+    # to the sample; the robot's command (a fixed input set by pump) adds no fourth.
+    assert simulator.get_num_steps_taken() == 3 * 20
 
 
 def test_lockstep_dropped_status_makes_the_supervisor_hold():
@@ -212,7 +241,7 @@ def test_gravity_removal_is_the_python_driver_gravity_bit_for_bit(robot):
     builder.ExportOutput(removed, "joint_torque")
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
-    reference = DriverGravity(arm, "remove")
+    reference = DriverGravity(arm)
     reference_context = reference.CreateDefaultContext()
     rng = np.random.default_rng(5)
     for _ in range(20):
@@ -342,6 +371,17 @@ def test_force_reading_decodes_as_the_generated_decoder():
         serializer.Deserialize(iiwa_status_message(np.zeros(3), 1), value)
 
 
+def test_force_reading_encodes_as_the_generated_lcm_encoder_does():
+    serializer = ForceTorqueSerializer()
+    data = serializer.Serialize(AbstractValue.Make(BasicVector([1.625, 1_700_000_000.123456])))
+    message = lcmt_force_torque()
+    message.timestamp, message.fz = 1_700_000_000_123_456, 1.625
+    assert data == message.encode()
+    decoded = serializer.CreateDefaultValue()
+    serializer.Deserialize(data, decoded)
+    assert list(decoded.get_value().get_value()) == [1.625, 1_700_000_000.123456]
+
+
 def test_restamping_replaces_only_the_utime():
     command = lcmt_panda_command()
     command.utime, command.num_joint_torque, command.joint_torque = 5, 2, [1.5, -2.0]
@@ -387,6 +427,122 @@ def test_panda_commands_are_torques_stamped_with_the_wall_clock():
     watchdog = process.side.systems["status_time"]
     stamp = watchdog.GetOutputPort("time_measured").Eval(watchdog.GetMyContextFromRoot(context))
     assert stamp[0] == pytest.approx(status.utime * 1e-6, abs=1e-6)
+
+
+def command_bytes(driver, k: int, n: int) -> bytes:
+    """A driver's command numbered ``k``: torques that change every period (N m)."""
+    torque = [0.3 * math.sin(0.1 * k + j) for j in range(n)]
+    if driver.messages == "iiwa":
+        command = lcmt_iiwa_command()
+        command.utime, command.num_joints, command.joint_position = k, n, [0.0] * n
+        command.num_torques, command.joint_torque = n, torque
+    else:
+        command = lcmt_panda_command()
+        command.utime, command.control_mode_expected = k, 4  # PandaControlMode.kTorque
+        command.num_joint_torque, command.joint_torque = n, torque
+    return command.encode()
+
+
+@pytest.mark.parametrize("arm", ["probe_arm", "panda"])
+def test_stand_in_applies_commands_as_drakes_subscriber_in_one_step_a_period(arm):
+    scenario = preset("breathing")
+    scenario.arm.model = arm
+    driver, cycles = robot_driver(arm), 40
+    channels = Channels.of(driver)
+    T = scenario.sample_period
+    # The reference: Drake's LcmSubscriberSystem feeding the command receiver.
+    bus, builder = DrakeLcm("memq://"), DiagramBuilder()
+    builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(bus))
+    side = add_robot_side(
+        builder,
+        scenario,
+        driver,
+        bus,
+        DrakeLcm("memq://"),
+        channels,
+        unbounded=True,
+        message_lead=0.0,
+    )
+    reference = Simulator(builder.Build())
+    ApplySimulatorConfig(scenario.simulator, reference)
+    side.set_initial_conditions(reference.get_mutable_context())
+    reference.Initialize()
+    lcm = DrakeLcm("memq://")
+    process = build_robot_process(scenario, driver, lcm, channels)
+    process.side.set_initial_conditions(process.simulator.get_mutable_context())
+    process.simulator.Initialize()
+    n = side.plant.arm.num_positions()
+    for k in range(1, cycles + 1):
+        bus.Publish(channels.command, command_bytes(driver, k, n))
+        lcm.Publish(channels.command, command_bytes(driver, k, n))
+        reference.AdvanceTo(k * T)
+        assert process.step(k * T) and process.command.stamp == k * 1e-6
+    states = [
+        system.plant.arm.GetPositionsAndVelocities(
+            system.plant.arm.GetMyContextFromRoot(simulator.get_context())
+        )
+        for system, simulator in ((side, reference), (process.side, process.simulator))
+    ]
+    assert np.abs(states[0][n:]).max() > 1e-3  # the torques moved the arm
+    np.testing.assert_allclose(states[1], states[0], rtol=0, atol=1e-9)
+    # The subscriber's update is a step of its own each period; the fixed input is not.
+    assert process.simulator.get_num_steps_taken() == cycles
+    assert reference.get_num_steps_taken() == 2 * cycles
+    assert not process.step((cycles + 1) * T)  # no new command: none applied
+
+
+def test_stand_in_motion_and_noise_go_on_past_the_scenario_duration():
+    scenario = preset("breathing")
+    scenario.duration, scenario.metrics_start = 1.0, 0.5
+    process = build_robot_process(scenario, PROBE_ARM, DrakeLcm("memq://"), Channels.of(PROBE_ARM))
+    plant = process.side.plant
+    disturbance, sensor = plant.systems["disturbance"], plant.systems["sensor"]
+    surface, readings = [], []
+    for t in (2.0, 2.5):
+        context = disturbance.CreateDefaultContext()
+        context.SetTime(t)
+        surface.append(disturbance.GetOutputPort("surface_state").Eval(context)[0])
+        context = sensor.CreateDefaultContext()
+        context.SetTime(t)
+        sensor.GetInputPort("contact_force").FixValue(context, [1.0])
+        readings.append(sensor.GetOutputPort("measured_force").Eval(context)[0])
+    nominal = scenario.tissue.surface_height
+    expected = [nominal + plant.motion.surface_state(t)[0] for t in (2.0, 2.5)]
+    np.testing.assert_allclose(surface, expected, rtol=0, atol=1e-12)
+    assert surface[0] != surface[1] and readings[0] != readings[1]
+
+
+def test_sim_robot_compensation_window_ends_where_the_shutdown_starts():
+    from drake_aob.cli.sim_robot import compensation
+
+    scenario = preset("breathing")
+    scenario.metrics_start = 0.1
+    T, channels = scenario.sample_period, Channels.of(PROBE_ARM)
+    ratios, final_forces = [], []
+    for retract in (False, True):
+        lcm = DrakeLcm("memq://")
+        process = build_robot_process(scenario, PROBE_ARM, lcm, channels)
+        context = process.simulator.get_mutable_context()
+        process.side.set_initial_conditions(context)
+        process.simulator.Initialize()
+        arm = process.side.plant.arm
+        state = arm.GetPositionsAndVelocities(arm.GetMyContextFromRoot(context))
+        _, _, jacobian = ArmKinematics(arm).tool_tip(state)
+        press = jacobian[2] * -scenario.controller.desired_force  # J^T [0, 0, -f]
+        for k in range(1, 701):
+            # The last RETRACT_TIME s of commands: off the tissue, or still pressing.
+            torque = 0.0 * press if retract and k * T > 0.7 - RETRACT_TIME else press
+            command = lcmt_iiwa_command()
+            command.utime, command.num_joints = k, 3
+            command.joint_position = list(state[:3])
+            command.num_torques, command.joint_torque = 3, list(torque)
+            lcm.Publish(channels.command, command.encode())
+            process.step(k * T)
+        report = TimingReport(extra={"first_command_s": T, "last_command_s": 0.7})
+        ratios.append(compensation(process, report)["compensation_ratio"])
+        final_forces.append(process.loggers["contact_force"].FindLog(context).data()[0, -1])
+    assert final_forces[0] > 0.5 and final_forces[1] < final_forces[0] - 0.5
+    assert ratios[0] is not None and ratios[1] == ratios[0]
 
 
 def namespace_available() -> str | None:

@@ -7,8 +7,8 @@ ports, so that the simulated and the hardware loops are one code path::
 
     robot side:       plant half --arm_state--> IiwaStatusSender --> lcmt_iiwa_status
                       plant half --measured_force--> ForceTorqueSender --> lcmt_force_torque
-                      lcmt_iiwa_command --> IiwaCommandReceiver --> DriverGravity(add)
-                          --joint_torque--> plant half
+                      lcmt_iiwa_command --> IiwaCommandReceiver --joint_torque--> plant half
+                          (the driver's gravity compensation: an arm without gravity)
     controller side:  lcmt_iiwa_status --> IiwaStatusReceiver --> arm_state, ToolTipKinematics
                       lcmt_force_torque --> LinkWatchdog --> measured_force
                       controller half --joint_torque--> + tau_g (Drake's gravity compensation)
@@ -47,7 +47,12 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, EventStatus
-from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
+from pydrake.systems.lcm import (
+    LcmInterfaceSystem,
+    LcmPublisherSystem,
+    LcmSubscriberSystem,
+    _Serializer_,
+)
 from pydrake.systems.primitives import (
     Adder,
     ConstantVectorSource,
@@ -61,12 +66,12 @@ from pydrake.systems.primitives import (
 from drake_aob.hardware.link import FaultyLink, LinkFault
 from drake_aob.hardware.messages import (
     Clock,
-    DriverGravity,
     ForceTorqueSender,
     ForceTorqueSerializer,
     ReadingReceiver,
     ToolTipKinematics,
     UtimeSerializer,
+    message_utime,
     restamped,
 )
 from drake_aob.hardware.robots import FORCE_CHANNEL, RobotDriver
@@ -84,6 +89,8 @@ from drake_aob.systems.arm import add_arm
 
 #: How long before a control sample the robot's status and force messages leave, s.
 MESSAGE_LEAD = 1e-5
+#: The command message of each driver convention (:attr:`RobotDriver.messages`).
+COMMAND_MESSAGES = {"iiwa": lcmt_iiwa_command, "panda": lcmt_panda_command}
 
 
 @dataclass(frozen=True)
@@ -205,7 +212,7 @@ def add_controller_side(
 
 def add_gravity_removal(builder: DiagramBuilder, arm_model: MultibodyPlant, torque, arm_state):
     """The joint torque less the driver's gravity compensation, ``tau + tau_g(q)``
-    (:class:`~drake_aob.hardware.messages.DriverGravity` ``"remove"``, bit for bit), from
+    (:class:`~drake_aob.hardware.messages.DriverGravity`, bit for bit), from
     Drake's C++ systems: its gravity compensation ``-tau_g``, negated and added. The output
     port; a Python system there would cost the command's path a callback a cycle. (Drake's
     ``Adder`` and ``Gain`` depend on time as well, but only the command's publisher reads
@@ -316,6 +323,46 @@ def _add_command_sender(
     return publisher, relay
 
 
+class CommandInput:
+    """Feeds the stand-in Diagram's ``command`` input port the newest command that arrived on
+    ``lcm``, decoded by Drake's C++ serializer into the port's fixed value.
+
+    Why not an ``LcmSubscriberSystem``: the update it makes when a message arrives happens at
+    the start of the Simulator's step, as an event of its own, which costs an integrator step
+    of its own each period (half the stand-in's time; a quarter of the lockstep Diagram's); a
+    fixed input changes only the torque the next step integrates, as the subscriber's update
+    does.
+
+    Args:
+        port: the Diagram's ``command`` input port (see ``add_robot_side(lcm=None)``).
+        context: the Diagram's context the Simulator steps.
+        driver: the robot's driver (its command message type).
+        lcm: the bus the commands arrive on.
+        channel: their channel.
+    """
+
+    def __init__(self, port, context, driver: RobotDriver, lcm: DrakeLcm, channel: str):
+        # The C++ serializer LcmSubscriberSystem.Make(use_cpp_serializer=True) takes.
+        self._serializer = _Serializer_[COMMAND_MESSAGES[driver.messages]]()
+        self._value = port.FixValue(context, self._serializer.CreateDefaultValue())
+        self._lcm, self._newest = lcm, None
+        #: The newest command's ``utime``, s (None before the first).
+        self.stamp: float | None = None
+        lcm.Subscribe(channel, self._keep)
+
+    def _keep(self, data: bytes) -> None:
+        self._newest = data
+
+    def apply(self) -> bool:
+        """Take the commands that have arrived, apply the newest; whether there was one."""
+        self._lcm.HandleSubscriptions(0)
+        if self._newest is None:
+            return False
+        self._serializer.Deserialize(self._newest, self._value.GetMutableData())
+        self.stamp, self._newest = message_utime(self._newest) * 1e-6, None
+        return True
+
+
 @dataclass
 class RobotSide:
     """The plant half behind the messages of its driver and its force sensor.
@@ -324,12 +371,10 @@ class RobotSide:
         plant: the plant half.
         systems: the LCM-side systems by key ("command_receiver", "status_publisher",
             "force_publisher").
-        command_time: the output port of the newest command's ``utime`` (s).
     """
 
     plant: PlantHalf
     systems: dict[str, Any]
-    command_time: Any  # the output port of the newest command's stamp (s)
 
     def set_initial_conditions(self, context: Context) -> None:
         self.plant.set_initial_conditions(context)
@@ -339,50 +384,55 @@ def add_robot_side(
     builder: DiagramBuilder,
     scenario: Scenario,
     driver: RobotDriver,
-    lcm: DrakeLcm,
+    lcm: DrakeLcm | None,
     publish_lcm: DrakeLcm,
     channels: Channels,
     *,
     clock: str = "wall",
+    unbounded: bool = False,
+    message_lead: float = MESSAGE_LEAD,
 ) -> RobotSide:
     """Add the stand-in robot to ``builder``: it reads commands from ``lcm`` (the caller adds
-    its ``LcmInterfaceSystem``) and publishes status and force on ``publish_lcm``."""
+    its ``LcmInterfaceSystem``) and publishes status and force on ``publish_lcm``,
+    ``message_lead`` s before each period's end. With ``lcm=None`` the command receiver's
+    input is exported as the Diagram's ``command`` port instead, for the caller to fix to
+    each command it decodes (:class:`CommandInput`). With ``unbounded`` it runs for as long
+    as it is stepped, not for the scenario's duration (see
+    :func:`~drake_aob.scenarios.builder.add_plant_half`)."""
     T = scenario.sample_period
-    plant = add_plant_half(builder, scenario)
+    plant = add_plant_half(builder, scenario, unbounded=unbounded)
     arm = plant.arm
     n = arm.num_positions()
     add, connect = builder.AddNamedSystem, builder.Connect
     joints = add("joints", Demultiplexer([n, n]))
     connect(plant.outputs["arm_state"], joints.get_input_port())
     position, velocity = joints.get_output_port(0), joints.get_output_port(1)
-    message = lcmt_iiwa_command if driver.messages == "iiwa" else lcmt_panda_command
-    subscriber = add(
-        "command_subscriber",
-        LcmSubscriberSystem.Make(channels.command, message, lcm, use_cpp_serializer=True),
-    )
     if driver.messages == "iiwa":
         command = add(
             "command_receiver", IiwaCommandReceiver(n, IiwaControlMode.kPositionAndTorque)
         )
-        command_time = command.GetOutputPort("time")
     else:
         command = add("command_receiver", PandaCommandReceiver(n, PandaControlMode.kTorque))
-        # PandaCommandReceiver has no time port: a second subscriber reads the stamp alone.
-        stamp_subscriber = add(
-            "command_stamp_subscriber",
-            LcmSubscriberSystem(channels.command, UtimeSerializer(), lcm),
+    command_input = command.GetInputPort(f"lcmt_{driver.messages}_command")
+    if lcm is None:
+        builder.ExportInput(command_input, "command")
+    else:
+        subscriber = add(
+            "command_subscriber",
+            LcmSubscriberSystem.Make(
+                channels.command, COMMAND_MESSAGES[driver.messages], lcm, use_cpp_serializer=True
+            ),
         )
-        stamp_receiver = add("command_time", ReadingReceiver("message_time", ("time_measured",)))
-        connect(stamp_subscriber.get_output_port(), stamp_receiver.get_input_port())
-        command_time = stamp_receiver.GetOutputPort("time_measured")
-    connect(subscriber.get_output_port(), command.GetInputPort(f"lcmt_{driver.messages}_command"))
+        connect(subscriber.get_output_port(), command_input)
     connect(position, command.GetInputPort("position_measured"))
     torque = command.GetOutputPort("torque")
-    # The driver's gravity compensation: the commanded torque leaves it out.
-    gravity = add("driver_gravity_compensation", DriverGravity(arm, "add"))
-    connect(torque, gravity.GetInputPort("joint_torque"))
-    connect(plant.outputs["arm_state"], gravity.GetInputPort("arm_state"))
-    connect(gravity.get_output_port(), plant.inputs["joint_torque"])
+    # The driver's gravity compensation, exact at every instant (the commanded torque leaves
+    # it out): the arm adds -tau_g(q) to the command and gravity tau_g(q), so the arm moves as
+    # without gravity. No gravity in its plant is the same dynamics without a Python system
+    # evaluated at every integrator stage. Before the Diagram's contexts are made: the
+    # gravity vector is a default of the plant's contexts.
+    arm.mutable_gravity_field().set_gravity_vector(np.zeros(3))
+    connect(torque, plant.inputs["joint_torque"])
     stamp = add("clock", Clock(clock))
     external = plant.systems["tissue"].GetOutputPort("generalized_contact_force")
     if driver.messages == "iiwa":
@@ -401,7 +451,9 @@ def add_robot_side(
     connect(torque, status.GetInputPort("torque_commanded"))
     connect(torque, status.GetInputPort("torque_measured"))
     connect(external, status.GetInputPort("torque_external"))
-    lead = T - MESSAGE_LEAD
+    # A zero lead publishes at the samples themselves (an offset of T would put the events
+    # an ulp off k T: an extra, tiny integrator step each period).
+    lead = T - message_lead if message_lead > 0.0 else 0.0
     status_publisher = add(
         "status_publisher",
         LcmPublisherSystem.Make(
@@ -435,7 +487,6 @@ def add_robot_side(
             "status_publisher": status_publisher,
             "force_publisher": force_publisher,
         },
-        command_time,
     )
 
 
@@ -457,12 +508,22 @@ class Lockstep:
     loggers: dict[str, VectorLogSink]
     _robot_lcm: DrakeLcm = field(repr=False)
     _bus: DrakeLcm = field(repr=False)
+    _driver: RobotDriver = field(repr=False)
+    _channels: Channels = field(repr=False)
     _clock: list[float] = field(default_factory=lambda: [0.0], repr=False)
+    _command: CommandInput | None = field(default=None, repr=False)
 
     def create_context(self) -> Context:
         """The initial conditions, with the robot's first status and force on the bus (as
         ``run`` waits for them before it starts)."""
         context = self.diagram.CreateDefaultContext()
+        self._command = CommandInput(
+            self.diagram.GetInputPort("command"),
+            context,
+            self._driver,
+            self._bus,
+            self._channels.command,
+        )
         self.robot.set_initial_conditions(context)
         arm = self.robot.plant.arm
         state = arm.GetPositionsAndVelocities(arm.GetMyContextFromRoot(context))
@@ -476,10 +537,13 @@ class Lockstep:
         return context
 
     def pump(self, time: float) -> None:
-        """Carry what the robot published to the controller's bus (a simulator monitor)."""
+        """Carry what the robot published to the controller's bus, and the controller's
+        newest command to the robot (a simulator monitor, after each step)."""
         self._clock[0] = time
         self._robot_lcm.HandleSubscriptions(0)
         self.link.flush(time)
+        if self._command is not None:
+            self._command.apply()
 
 
 def build_lockstep(
@@ -497,7 +561,8 @@ def build_lockstep(
     # First: it polls the bus when the step's events are computed, before the subscribers
     # look for new messages (added after them, a message would wait one more step).
     builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(bus))
-    robot = add_robot_side(builder, scenario, driver, bus, robot_bus, channels, clock="simulation")
+    # The robot's commands through a fixed input (CommandInput, fed by pump), not a subscriber.
+    robot = add_robot_side(builder, scenario, driver, None, robot_bus, channels, clock="simulation")
     # As simulate starts: touching the unloaded tissue, the controller in charge.
     controller = add_controller_side(
         builder,
@@ -533,7 +598,9 @@ def build_lockstep(
         robot_bus.Subscribe(
             channel, lambda data, channel=channel: link.send(channel, data, clock[0])
         )
-    return Lockstep(diagram, robot, controller, link, loggers, robot_bus, bus, clock)
+    return Lockstep(
+        diagram, robot, controller, link, loggers, robot_bus, bus, driver, channels, clock
+    )
 
 
 def simulate_lockstep(

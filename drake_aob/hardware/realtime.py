@@ -25,7 +25,7 @@ import numpy as np
 from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_panda_command, lcmt_panda_status
 from pydrake.lcm import DrakeLcm
 from pydrake.manipulation import PandaControlMode
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem
 from pydrake.systems.primitives import LogVectorOutput
@@ -37,6 +37,7 @@ from drake_aob.hardware.link import FaultyLink, LinkFault
 from drake_aob.hardware.messages import restamped
 from drake_aob.hardware.processes import (
     Channels,
+    CommandInput,
     ControllerSide,
     RobotSide,
     add_controller_side,
@@ -51,6 +52,8 @@ MISSED_GAP = 2e-3
 #: Least time ``run`` holds the measured pose before it commands anything else, s
 #: (drake-iiwa-driver refuses commands within 0.25 s of its first status).
 HOLD_TIME = 0.25
+#: How long ``run``'s shutdown holds and retracts before it stops commanding, s.
+RETRACT_TIME = 0.5
 
 
 class LinkTimeoutError(DrakeAobError):
@@ -252,7 +255,7 @@ def run_controller(
     *,
     status_timeout: float = 5.0,
     hold_time: float = HOLD_TIME,
-    retract_time: float = 0.5,
+    retract_time: float = RETRACT_TIME,
     log: Path | None = None,
 ) -> TimingReport:
     """Start-up, force control for ``duration`` s, shutdown; the timing report.
@@ -448,13 +451,23 @@ class RobotProcess:
 
     simulator: Simulator
     side: RobotSide
-    lcm: DrakeLcm
+    command: CommandInput
     local: DrakeLcm
     link: FaultyLink
     channels: Channels
     scenario: Scenario
     loggers: dict[str, Any]
     clock: list[float] = field(default_factory=lambda: [0.0])
+
+    def step(self, now: float) -> bool:
+        """One cycle: apply the newest command, advance to ``now`` (s), and send the status
+        and force published on the way through the link; whether a new command came."""
+        commanded = self.command.apply()
+        self.simulator.AdvanceTo(now)
+        self.clock[0] = now
+        self.local.HandleSubscriptions(0)
+        self.link.flush(now)
+        return commanded
 
 
 def build_robot_process(
@@ -468,15 +481,18 @@ def build_robot_process(
     from its own ``memq://`` bus to ``lcm``."""
     local = DrakeLcm("memq://")
     builder = DiagramBuilder()
-    builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(lcm))
-    side = add_robot_side(builder, scenario, driver, lcm, local, channels, clock="wall")
+    # Its messages leave at the end of each period (no lead: in a Diagram of its own, the
+    # lead's extra integrator step per period would only cost time; the controller in the
+    # other process reads them when they arrive).
+    side = add_robot_side(
+        builder, scenario, driver, None, local, channels, unbounded=True, message_lead=0.0
+    )
     T = scenario.sample_period
     loggers = {
         name: LogVectorOutput(port, builder, T)
         for name, port in (
             ("contact_force", side.plant.systems["tissue"].GetOutputPort("contact_force")),
             ("measured_force", side.plant.outputs["measured_force"]),
-            ("command_time", side.command_time),
         )
     }
     diagram = builder.Build()
@@ -488,6 +504,14 @@ def build_robot_process(
         scenario.seed,
     )
     simulator = Simulator(diagram)
+    ApplySimulatorConfig(scenario.simulator, simulator)  # the integrator simulate uses
+    command = CommandInput(
+        diagram.GetInputPort("command"),
+        simulator.get_mutable_context(),
+        driver,
+        lcm,
+        channels.command,
+    )
     clock = [0.0]
     # PandaStatusSender stamps the Diagram's time, a driver its wall clock: restamped before
     # the link, so that a frozen stream keeps its old stamps.
@@ -500,7 +524,7 @@ def build_robot_process(
 
     for channel in (channels.status, channels.force):
         local.Subscribe(channel, lambda data, channel=channel: forward(channel, data))
-    return RobotProcess(simulator, side, lcm, local, link, channels, scenario, loggers, clock)
+    return RobotProcess(simulator, side, command, local, link, channels, scenario, loggers, clock)
 
 
 def run_robot(
@@ -513,10 +537,9 @@ def run_robot(
     context = simulator.get_mutable_context()
     side.set_initial_conditions(context)
     simulator.Initialize()
-    command_time = side.command_time
-    receiver_context = command_time.get_system().GetMyContextFromRoot(context)
     report = TimingReport()
     loop = PacedLoop(T, report)
+    commanded = [False]
     last_stamp, last_new, first_command = 0.0, None, None
     k = 0
     try:
@@ -526,14 +549,11 @@ def run_robot(
             now = k * T
 
             def step(now=now):
-                simulator.AdvanceTo(now)
-                process.clock[0] = now
-                process.local.HandleSubscriptions(0)
-                process.link.flush(now)
+                commanded[0] = process.step(now)
 
             loop.timed(step)
-            stamp = command_time.Eval(receiver_context)[0]
-            if stamp > last_stamp:
+            stamp = process.command.stamp
+            if commanded[0] and stamp > last_stamp:
                 report.latency.append(time.time() - stamp)
                 last_stamp, last_new = stamp, now
                 first_command = now if first_command is None else first_command

@@ -71,7 +71,11 @@ from drake_aob.systems.baseline_controllers import (
     ImpedanceForceController,
     PiForceController,
 )
-from drake_aob.systems.disturbance import DisturbanceSource, SampledDisturbance
+from drake_aob.systems.disturbance import (
+    DisturbanceSource,
+    SampledDisturbance,
+    SinusoidalDisturbance,
+)
 from drake_aob.systems.faults import FaultySensor, FaultyToolPosition
 from drake_aob.systems.force_sensor import ForceSensor, SampledForceSensor
 from drake_aob.systems.motion_feedforward import SurfaceMotionFeedforward
@@ -527,9 +531,19 @@ class PlantHalf:
 
 
 def add_plant_half(
-    builder: DiagramBuilder, scenario: Scenario, *, with_scene_graph: bool = False
+    builder: DiagramBuilder,
+    scenario: Scenario,
+    *,
+    with_scene_graph: bool = False,
+    unbounded: bool = False,
 ) -> PlantHalf:
-    """Add the scenario's plant half to ``builder`` (see :class:`PlantHalf`)."""
+    """Add the scenario's plant half to ``builder`` (see :class:`PlantHalf`).
+
+    With ``unbounded`` the half runs for as long as it is stepped, not for the scenario's
+    duration (the stand-in robot): its surface motion and sensor noise are not precomputed
+    (the sampled sources cover the duration, then hold still): the breathing motion is
+    Drake's ``Sine``, the others and the noise their Python sources.
+    """
     T = _checked(scenario)
     tissue_model = simulated_tissue(scenario)
     motion = surface_motion(scenario)
@@ -590,7 +604,7 @@ def add_plant_half(
         contact = TissueContactForce(arm, tissue_model, stiffness_map, T, schedule)
     systems["tissue"] = tissue = builder.AddNamedSystem("tissue_contact", contact)
     sensor_settings = (scenario.sensor.noise_std, scenario.sensor.bias, T, scenario.seed)
-    sampled = compiled and scenario.duration <= SAMPLED_SOURCES_MAX_DURATION
+    sampled = compiled and not unbounded and scenario.duration <= SAMPLED_SOURCES_MAX_DURATION
     if sampled:
         reading = SampledForceSensor(*sensor_settings, scenario.duration)
     else:
@@ -601,6 +615,8 @@ def add_plant_half(
         surface_port = "surface_pose"
     elif sampled:
         source = SampledDisturbance(motion, surface, scenario.duration, T)
+    elif compiled and isinstance(motion, Breathing):  # unbounded or longer than sampled
+        source = SinusoidalDisturbance(motion, surface)
     else:
         source = DisturbanceSource(motion, surface)
     systems["disturbance"] = disturbance = builder.AddNamedSystem("disturbance", source)
