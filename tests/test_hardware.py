@@ -31,7 +31,6 @@ from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, EventStatus
 from pydrake.systems.lcm import LcmInterfaceSystem
-from pydrake.systems.primitives import ConstantVectorSource
 
 from drake_aob.design.safety import (
     ENGAGED,
@@ -48,7 +47,6 @@ from drake_aob.errors import InvalidParameterError
 from drake_aob.hardware.lcmlog import CONTROLLER_CHANNEL, read_controller_trace, read_lcm_log
 from drake_aob.hardware.link import FaultyLink, parse_link_fault
 from drake_aob.hardware.messages import (
-    DriverGravity,
     ForceTorqueSerializer,
     iiwa_status_message,
     message_utime,
@@ -56,10 +54,8 @@ from drake_aob.hardware.messages import (
 )
 from drake_aob.hardware.processes import (
     Channels,
-    add_gravity_removal,
     add_robot_side,
     build_lockstep,
-    load_arm_model,
     simulate_lockstep,
 )
 from drake_aob.hardware.realtime import (
@@ -228,33 +224,6 @@ def test_supervisor_status_read_from_the_state_is_the_status_port():
         state.SetAtIndex(FAULT, fault)
         port = supervisor.GetOutputPort("status").Eval(context).tolist()
         assert supervisor.status(context) == port == [mode, fault]
-
-
-@pytest.mark.parametrize("robot", ["probe_arm", "iiwa14"])
-def test_gravity_removal_is_the_python_driver_gravity_bit_for_bit(robot):
-    arm, _owner = load_arm_model(short_breathing(arm=robot))
-    n = arm.num_velocities()
-    builder = DiagramBuilder()
-    torque = builder.AddSystem(ConstantVectorSource(np.zeros(n)))
-    state = builder.AddSystem(ConstantVectorSource(np.zeros(2 * n)))
-    removed = add_gravity_removal(builder, arm, torque.get_output_port(), state.get_output_port())
-    builder.ExportOutput(removed, "joint_torque")
-    diagram = builder.Build()
-    context = diagram.CreateDefaultContext()
-    reference = DriverGravity(arm)
-    reference_context = reference.CreateDefaultContext()
-    rng = np.random.default_rng(5)
-    for _ in range(20):
-        tau, x = 10.0 * rng.standard_normal(n), rng.standard_normal(2 * n)
-        for source, value in ((torque, tau), (state, x)):
-            source.get_mutable_source_value(source.GetMyMutableContextFromRoot(context)).set_value(
-                value
-            )
-        reference.GetInputPort("joint_torque").FixValue(reference_context, tau)
-        reference.GetInputPort("arm_state").FixValue(reference_context, x)
-        expected = reference.get_output_port().Eval(reference_context)
-        assert np.array_equal(diagram.get_output_port().Eval(context), expected)
-        assert not np.array_equal(expected, tau)  # gravity is in it
 
 
 def test_faulty_link_faults():

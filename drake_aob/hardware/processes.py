@@ -11,7 +11,7 @@ ports, so that the simulated and the hardware loops are one code path::
                           (the driver's gravity compensation: an arm without gravity)
     controller side:  lcmt_iiwa_status --> IiwaStatusReceiver --> arm_state, ToolTipKinematics
                       lcmt_force_torque --> LinkWatchdog --> measured_force
-                      controller half --joint_torque--> + tau_g (Drake's gravity compensation)
+                      controller half --joint_torque--> DriverGravity
                           --> IiwaCommandSender (position and torque) --> lcmt_iiwa_command
 
 Status and force messages leave :data:`MESSAGE_LEAD` before each control sample, so that a
@@ -45,7 +45,6 @@ from pydrake.manipulation import (
 )
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.lcm import (
     LcmInterfaceSystem,
@@ -54,10 +53,8 @@ from pydrake.systems.lcm import (
     _Serializer_,
 )
 from pydrake.systems.primitives import (
-    Adder,
     ConstantVectorSource,
     Demultiplexer,
-    Gain,
     LogVectorOutput,
     Multiplexer,
     VectorLogSink,
@@ -66,6 +63,7 @@ from pydrake.systems.primitives import (
 from drake_aob.hardware.link import FaultyLink, LinkFault
 from drake_aob.hardware.messages import (
     Clock,
+    DriverGravity,
     ForceTorqueSender,
     ForceTorqueSerializer,
     ReadingReceiver,
@@ -201,35 +199,13 @@ def add_controller_side(
     for name, port in sources.items():
         for consumer in controller.inputs[name]:
             connect(port, consumer)
-    torque = add_gravity_removal(
-        builder, arm_model, controller.outputs["joint_torque"], arm_state.get_output_port()
-    )
+    gravity = add("gravity_removed", DriverGravity(arm_model))
+    connect(controller.outputs["joint_torque"], gravity.GetInputPort("joint_torque"))
+    connect(arm_state.get_output_port(), gravity.GetInputPort("arm_state"))
     systems["command_publisher"], relay = _add_command_sender(
-        builder, driver, lcm, channels.command, T, torque, status, clock
+        builder, driver, lcm, channels.command, T, gravity.get_output_port(), status, clock
     )
     return ControllerSide(controller, arm_model, systems, owner, relay)
-
-
-def add_gravity_removal(builder: DiagramBuilder, arm_model: MultibodyPlant, torque, arm_state):
-    """The joint torque less the driver's gravity compensation, ``tau + tau_g(q)``
-    (:class:`~drake_aob.hardware.messages.DriverGravity`, bit for bit), from
-    Drake's C++ systems: its gravity compensation ``-tau_g``, negated and added. The output
-    port; a Python system there would cost the command's path a callback a cycle. (Drake's
-    ``Adder`` and ``Gain`` depend on time as well, but only the command's publisher reads
-    this, once a cycle: no integrator stage evaluates it.)"""
-    add, connect = builder.AddNamedSystem, builder.Connect
-    n = arm_model.num_velocities()
-    compensation = add(
-        "gravity_compensation",
-        InverseDynamics(arm_model, InverseDynamics.InverseDynamicsMode.kGravityCompensation),
-    )
-    connect(arm_state, compensation.get_input_port_estimated_state())
-    gravity = add("gravity_generalized_force", Gain(-1.0, n))
-    connect(compensation.get_output_port_generalized_force(), gravity.get_input_port())
-    removed = add("gravity_removed", Adder(2, n))
-    connect(torque, removed.get_input_port(0))
-    connect(gravity.get_output_port(), removed.get_input_port(1))
-    return removed.get_output_port()
 
 
 @dataclass(frozen=True)
