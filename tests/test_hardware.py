@@ -514,6 +514,36 @@ def test_sim_robot_compensation_window_ends_where_the_shutdown_starts():
     assert ratios[0] is not None and ratios[1] == ratios[0]
 
 
+def test_sim_robot_reports_no_compensation_where_the_tool_never_touched_the_tissue():
+    # 1 cm above the breathing tissue, held: no force control happened, so no ratio (a
+    # constant zero force is no "perfect compensation" of the motion it never met).
+    from drake_aob.cli.sim_robot import compensation
+
+    scenario = preset("breathing")
+    scenario.metrics_start = 0.1
+    T, channels = scenario.sample_period, Channels.of(PROBE_ARM)
+    lcm = DrakeLcm("memq://")
+    process = build_robot_process(scenario, PROBE_ARM, lcm, channels)
+    context = process.simulator.get_mutable_context()
+    process.side.set_initial_conditions(context)
+    _, p_WoEo_W = initial_contact(scenario, simulated_tissue(scenario))
+    p_WoEo_W[2] += 0.01
+    arm = process.side.plant.arm
+    positions = solve_tool_tip_position(arm, p_WoEo_W)
+    arm.SetPositions(arm.GetMyMutableContextFromRoot(context), positions)
+    process.simulator.Initialize()
+    for k in range(1, 701):
+        command = lcmt_iiwa_command()
+        command.utime, command.num_joints = k, 3
+        command.joint_position = list(positions)
+        command.num_torques, command.joint_torque = 3, [0.0, 0.0, 0.0]
+        lcm.Publish(channels.command, command.encode())
+        process.step(k * T)
+    report = TimingReport(extra={"first_command_s": T, "last_command_s": 0.7})
+    result = compensation(process, report)
+    assert result["compensation_ratio"] is None and result["max_force_N"] == 0.0
+
+
 def namespace_available() -> str | None:
     """None if a private network namespace with multicast on loopback can be made here, or
     the reason it cannot."""

@@ -44,9 +44,12 @@ def compensation(process, report) -> dict:
     reference (:mod:`drake_aob.scenarios.experiment`), or null if the window is empty, and the
     largest contact force of the whole run.
 
-    The window runs from the scenario's ``metrics_start`` after the first command to the
-    start of ``run``'s shutdown, :data:`~drake_aob.hardware.realtime.RETRACT_TIME` before the
-    last command (its hold and retract are no force control)."""
+    The window runs from the scenario's ``metrics_start`` after the tool first touched the
+    tissue (the contact force at the supervisor's ``contact_force``, where ``run``'s approach
+    hands over to the controller; no contact, no window) to the start of ``run``'s shutdown,
+    :data:`~drake_aob.hardware.realtime.RETRACT_TIME` before the last command (its hold and
+    retract are no force control)."""
+    from drake_aob.design.safety import SafetyLimits
     from drake_aob.hardware.realtime import RETRACT_TIME
     from drake_aob.scenarios.experiment import (
         ReferenceStatistics,
@@ -62,17 +65,25 @@ def compensation(process, report) -> dict:
         last -= RETRACT_TIME
     scenario = copy.deepcopy(process.scenario)
     context = process.simulator.get_context()
-    contact = process.loggers["contact_force"].FindLog(context).data()
+    log = process.loggers["contact_force"].FindLog(context)
+    contact = log.data()
     largest = {"max_force_N": float(np.max(contact)) if contact.size else None}
-    if first is None or last - first <= scenario.metrics_start:
+    if first is None:
+        return {"compensation_ratio": None, **largest}
+    # Pressing before the first command would be the stand-in's start, not the controller.
+    touching = (log.sample_times() >= first) & (contact[0] >= SafetyLimits.contact_force)
+    if not touching.any():
+        return {"compensation_ratio": None, **largest}
+    start = float(log.sample_times()[np.argmax(touching)])
+    if last - start <= scenario.metrics_start:
         return {"compensation_ratio": None, **largest}
     signals = {}
     for name in ("contact_force", "measured_force"):
         log = process.loggers[name].FindLog(context)
-        times, data = log.sample_times() - first, log.data()
-        keep = (times >= 0.0) & (times <= last - first)
+        times, data = log.sample_times() - start, log.data()
+        keep = (times >= 0.0) & (times <= last - start)
         signals[name] = (times[keep], data[:, keep])
-    scenario.duration = last - first
+    scenario.duration = last - start
     run = SimulationRun(scenario, signals, 0.0)
     own = ReferenceStatistics(
         force_error_statistics(run, "contact_force"), force_error_statistics(run, "measured_force")
