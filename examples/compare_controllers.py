@@ -49,13 +49,13 @@ def main() -> None:
     parser.add_argument(
         "--quick",
         action="store_true",
-        help="a smoke run: short simulations (the figures are not the documented ones)",
+        help="a smoke run: the phantom recording only, 1.5 s (not the documented figures)",
     )
     parser.add_argument("--workers", type=int, default=2)
     arguments = parser.parse_args()
     names = list(CONTROLLERS)
-    # --quick: one static and one recorded run of 1.5 s, enough to draw the plot.
-    experiments = ("static", "phantom") if arguments.quick else EXPERIMENTS
+    # --quick: the recorded run only, 1.5 s, enough to draw the plot.
+    experiments = ("phantom",) if arguments.quick else EXPERIMENTS
     window = (0.5, 1.5) if arguments.quick else (10.0, 16.0)
     for experiment in experiments:
         for noise in (0.02,) if arguments.quick else (0.0, 0.02):

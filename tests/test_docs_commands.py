@@ -76,10 +76,11 @@ def command_runs() -> list[tuple[str, list[str]]]:
 
 RUNS = command_runs()
 
-#: The simulated window of a ``simulate`` or ``compare`` command in this test, s (a command that
-#: shows a shorter one keeps it), with errors measured over its second half. A fault the guide
-#: starts at 6 s still happens in it.
-WINDOW = 8.0
+#: The simulated window of a ``simulate`` or ``compare`` command in this test, s, with errors
+#: measured over its second half, where the command runs its default window or one longer than
+#: :data:`SHOWN_WINDOW`; a window it shows up to that (chosen for what happens in it, e.g. a
+#: fault at 6 s) it keeps.
+WINDOW, SHOWN_WINDOW = 6.0, 10.0
 
 
 def within_window(words: list[str]) -> list[str]:
@@ -87,7 +88,7 @@ def within_window(words: list[str]) -> list[str]:
     if words[0] not in ("simulate", "compare"):
         return words
     options = dict(itertools.pairwise(words))
-    if "--duration" in options and float(options["--duration"]) <= WINDOW:
+    if "--duration" in options and float(options["--duration"]) <= SHOWN_WINDOW:
         return words
     kept, skip = [], False
     for word in words:
@@ -102,11 +103,11 @@ def within_window(words: list[str]) -> list[str]:
 
 def test_the_window_is_cut_only_where_it_is_longer():
     assert within_window(["simulate", "heart", "--duration", "25", "--json"]) == [
-        "simulate", "heart", "--json", "--duration", "8", "--metrics-start", "4",
+        "simulate", "heart", "--json", "--duration", "6", "--metrics-start", "3",
     ]  # fmt: skip
-    assert within_window(["compare", "heart"])[-4:] == ["--duration", "8", "--metrics-start", "4"]
-    short = ["simulate", "static", "--duration", "2", "--metrics-start", "1"]
-    assert within_window(short) == short
+    assert within_window(["compare", "heart"])[-4:] == ["--duration", "6", "--metrics-start", "3"]
+    for shown in (["--duration", "2", "--metrics-start", "1"], ["--duration", "10"]):
+        assert within_window(["simulate", "static", *shown]) == ["simulate", "static", *shown]
     assert within_window(["tune", "heart"]) == ["tune", "heart"]
 
 
