@@ -24,13 +24,12 @@ import timeit
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource
 
 from drake_aob.numerics import single_threaded_blas
 from drake_aob.robots import ARMS
 from drake_aob.scenarios import experiment
 from drake_aob.scenarios.scenario import preset
-from drake_aob.systems.arm import add_arm, start_pose
+from drake_aob.systems.arm import add_arm, connect_constant_inputs, start_pose
 from drake_aob.systems.operational_space import operational_space_law
 
 CONTACT_POINT = np.array([0.30, 0.0, 0.04])
@@ -52,10 +51,7 @@ def arm_alone(name: str, duration: float) -> float:
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, q0)
     holding = -plant.CalcGravityGeneralizedForces(context)
-    zero = builder.AddSystem(ConstantVectorSource(np.zeros(plant.num_velocities())))
-    builder.Connect(zero.get_output_port(), plant.get_applied_generalized_force_input_port())
-    hold = builder.AddSystem(ConstantVectorSource(holding))
-    builder.Connect(hold.get_output_port(), plant.get_actuation_input_port())
+    connect_constant_inputs(builder, plant, holding)
     diagram = builder.Build()
     simulator = Simulator(diagram)
     plant.SetPositions(plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()), q0)

@@ -14,12 +14,11 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource
 
-from drake_aob.systems.arm import add_probe_arm
+from drake_aob.systems.arm import add_probe_arm, connect_constant_inputs
 
 INTEGRATORS = ("runge_kutta2", "semi_explicit_euler")
 
@@ -54,13 +53,7 @@ def per_tick(simulator: Simulator, duration: float) -> float:
 
 def arm_alone(integrator: str, duration: float) -> float:
     builder = DiagramBuilder()
-    plant = add_probe_arm(builder)
-    zero = builder.AddSystem(ConstantVectorSource(np.zeros(plant.num_velocities())))
-    builder.Connect(zero.get_output_port(), plant.get_applied_generalized_force_input_port())
-    actuation = plant.get_actuation_input_port()
-    if actuation.size():
-        held = builder.AddSystem(ConstantVectorSource(np.zeros(actuation.size())))
-        builder.Connect(held.get_output_port(), actuation)
+    connect_constant_inputs(builder, add_probe_arm(builder))
     simulator = Simulator(builder.Build())
     config = SimulatorConfig(
         integration_scheme=integrator, max_step_size=1e-3, use_error_control=False

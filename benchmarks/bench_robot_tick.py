@@ -31,14 +31,13 @@ from pydrake.lcm import DrakeLcm
 from pydrake.manipulation import PandaControlMode
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource
 
 from drake_aob.hardware.processes import Channels
 from drake_aob.hardware.realtime import build_robot_process
 from drake_aob.hardware.robots import robot_driver
 from drake_aob.robots import arm_model
 from drake_aob.scenarios.scenario import Scenario, preset
-from drake_aob.systems.arm import ArmKinematics, add_arm
+from drake_aob.systems.arm import ArmKinematics, add_arm, connect_constant_inputs
 
 WARM_UP = 100  # cycles left out of the figures (first contact, caches)
 DAMPING = 5.0  # N m s/rad, of the controller stand-in
@@ -69,12 +68,7 @@ def bare_arm(scenario: Scenario, cycles: int) -> np.ndarray:
     """The robot's arm alone, zero torque, the scenario's integrator: per 1 ms cycle."""
     builder = DiagramBuilder()
     plant = add_arm(builder, arm_model(scenario.arm.model, scenario.arm.tool_frame))
-    zero = builder.AddSystem(ConstantVectorSource(np.zeros(plant.num_velocities())))
-    builder.Connect(zero.get_output_port(), plant.get_applied_generalized_force_input_port())
-    actuation = plant.get_actuation_input_port()
-    if actuation.size():
-        held = builder.AddSystem(ConstantVectorSource(np.zeros(actuation.size())))
-        builder.Connect(held.get_output_port(), actuation)
+    connect_constant_inputs(builder, plant)
     simulator = Simulator(builder.Build())
     ApplySimulatorConfig(scenario.simulator, simulator)
     simulator.Initialize()

@@ -13,6 +13,7 @@ from drake_aob.systems.arm import (
     TOOL_TIP_FRAME,
     add_arm,
     add_probe_arm,
+    connect_constant_inputs,
     solve_tool_tip_position,
     start_pose,
 )
@@ -204,3 +205,18 @@ def test_a_posture_step_moves_the_joints_not_the_tip_nor_the_force():
     assert moved > 0.05  # the posture did move the arm
     assert np.abs(runs[1.0][:, :3] - runs[0.0][:, :3]).max() < 1e-4
     assert np.abs(runs[1.0][:, 3] - runs[0.0][:, 3]).max() < 0.01
+
+
+@pytest.mark.parametrize("held", [False, True])
+def test_an_arm_fed_constant_inputs_falls_or_holds_against_gravity(held):
+    # The benchmarks' bare arm: no applied force, and zero or gravity-holding actuation.
+    builder = DiagramBuilder()
+    plant = add_probe_arm(builder)
+    context = plant.CreateDefaultContext()
+    holding = -plant.CalcGravityGeneralizedForces(context) if held else None
+    connect_constant_inputs(builder, plant, holding)
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(0.05)
+    arm_context = plant.GetMyContextFromRoot(simulator.get_context())
+    speed = np.abs(plant.GetVelocities(arm_context)).max()
+    assert (speed < 1e-9) if held else (speed > 1e-3)

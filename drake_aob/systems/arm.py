@@ -10,6 +10,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.multibody.tree import FixedOffsetFrame, JacobianWrtVariable, MultibodyForces_
 from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
 
 from drake_aob.errors import InvalidParameterError
 from drake_aob.robots import ARMS, PROBE_ARM_URDF, ArmModel
@@ -44,6 +45,19 @@ def add_probe_arm(
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base"))
     plant.Finalize()
     return plant
+
+
+def connect_constant_inputs(
+    builder: DiagramBuilder, plant: MultibodyPlant, actuation: np.ndarray | None = None
+) -> None:
+    """Feed ``plant`` no applied generalized force and the constant ``actuation`` (N m; default
+    zero where it has actuators): the arm alone, the cost floor the benchmarks measure against."""
+    zero = builder.AddSystem(ConstantVectorSource(np.zeros(plant.num_velocities())))
+    builder.Connect(zero.get_output_port(), plant.get_applied_generalized_force_input_port())
+    port = plant.get_actuation_input_port()
+    if port.size():
+        held = np.zeros(port.size()) if actuation is None else np.asarray(actuation, float)
+        builder.Connect(builder.AddSystem(ConstantVectorSource(held)).get_output_port(), port)
 
 
 def add_arm(
