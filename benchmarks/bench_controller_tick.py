@@ -3,14 +3,17 @@ systems), without the network or the wall clock: the CPU time (of this thread, s
 the machine does not count) that sets the real-time figures.
 
     python benchmarks/bench_controller_tick.py [--robot probe_arm iiwa14] [--cycles 3000]
+        [--cycle composed fused] [--breakdown]
         [--profile FILE.prof]
 
 A stand-in on the controller's own ``memq://`` bus publishes a status at the contact pose and a
 force reading at the desired force before each cycle (its cost is left out of the figures);
 each cycle is the ``Simulator.AdvanceTo`` that ``run`` makes: the bus polled, the messages
 decoded, the watchdog, the supervisor, the AOB, the operational-space law and the command's
-encoding and publication. Prints per robot the median, p99 and max of the cycle (us), and of
-the law's update alone (the same law called on the same inputs). ``--profile`` writes a
+encoding and publication, with the control sample fused into one system (``--cycle fused``,
+``run``'s default for the AOB) or composed as ``simulate`` composes it. Prints per robot and
+cycle the median, p99 and max of the cycle (us), and of the law's update alone (the same law
+called on the same inputs). ``--profile`` writes a
 cProfile of the cycles of the last robot. ``--breakdown`` prints, per robot, each Python
 callback's exclusive CPU time per cycle (its own work and the C++ of the port evaluations it
 makes, less the Python callbacks those ran) and what is left: Drake's step, the C++ systems
@@ -32,7 +35,7 @@ from drake import lcmt_force_torque
 from pydrake.lcm import DrakeLcm
 
 from drake_aob.hardware.messages import ForceTorqueSerializer, iiwa_status_message
-from drake_aob.hardware.processes import Channels
+from drake_aob.hardware.processes import Channels, command_time
 from drake_aob.hardware.realtime import build_controller_process
 from drake_aob.hardware.robots import robot_driver
 from drake_aob.robots import arm_model
@@ -88,25 +91,26 @@ class CallbackTimes:
         return timed
 
 
-def controller_process(robot: str):
+def controller_process(robot: str, cycle: str):
     """The breathing scenario's ``run`` Diagram for ``robot``, on its own ``memq://`` bus."""
     scenario = preset("breathing")
     scenario.arm.model = robot
     driver = robot_driver(robot)
     lcm = DrakeLcm("memq://")
     channels = Channels.of(driver)
-    return build_controller_process(scenario, driver, lcm, channels)
+    return build_controller_process(scenario, driver, lcm, channels, cycle=cycle)
 
 
 def measure(
     robot: str,
+    cycle_kind: str,
     cycles: int,
     profile: cProfile.Profile | None,
     callbacks: CallbackTimes | None = None,
 ) -> dict[str, float]:
     if callbacks is not None:
-        callbacks.wrap_classes(controller_process(robot).simulator.get_system())
-    process = controller_process(robot)
+        callbacks.wrap_classes(controller_process(robot, cycle_kind).simulator.get_system())
+    process = controller_process(robot, cycle_kind)
     scenario, lcm, channels = process.scenario, process.lcm, process.channels
     _, p_WoEo_W = initial_contact(scenario, simulated_tissue(scenario))
     model = arm_model(robot, scenario.arm.tool_frame)
@@ -134,7 +138,7 @@ def measure(
         if callbacks is not None:
             callbacks.enabled = k > 100  # as the figures: the first 100 cycles left out
         begin = time.thread_time()
-        simulator.AdvanceTo(k * T)
+        simulator.AdvanceTo(command_time(k, T))
         times.append(time.thread_time() - begin)
         if profile is not None:
             profile.disable()
@@ -146,8 +150,7 @@ def measure(
         begin = time.thread_time()
         osc.initial_state(state, force[0])  # the update's arithmetic, on the same inputs
         law.append(time.thread_time() - begin)
-    supervisor = process.side.controller.systems["supervisor"]
-    mode = supervisor.GetOutputPort("status").Eval(supervisor.GetMyContextFromRoot(context))[0]
+    mode = process.side.status_readers(context)[1]()[0]
     cycle, update = np.array(times[100:]) * 1e6, np.array(law[100:]) * 1e6
     return {
         "cycle_median": np.median(cycle),
@@ -164,16 +167,20 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robot", nargs="+", default=["probe_arm", "iiwa14"])
     parser.add_argument("--cycles", type=int, default=3000)
+    parser.add_argument(
+        "--cycle", nargs="+", choices=["composed", "fused"], default=["composed", "fused"]
+    )
     parser.add_argument("--profile", metavar="FILE.prof")
     parser.add_argument("--breakdown", action="store_true")
     arguments = parser.parse_args()
-    for index, robot in enumerate(arguments.robot):
-        last = index == len(arguments.robot) - 1
+    runs = [(robot, kind) for robot in arguments.robot for kind in arguments.cycle]
+    for index, (robot, kind) in enumerate(runs):
+        last = index == len(runs) - 1
         profile = cProfile.Profile(time.thread_time) if arguments.profile and last else None
         callbacks = CallbackTimes() if arguments.breakdown else None
-        figures = measure(robot, arguments.cycles, profile, callbacks)
+        figures = measure(robot, kind, arguments.cycles, profile, callbacks)
         print(
-            f"{robot:10s} cycle us median/p99/max {figures['cycle_median']:.0f} / "
+            f"{robot:10s} {kind:8s} cycle us median/p99/max {figures['cycle_median']:.0f} / "
             f"{figures['cycle_p99']:.0f} / {figures['cycle_max']:.0f}; law update us "
             f"median/p99 {figures['law_median']:.0f} / {figures['law_p99']:.0f} "
             f"(supervisor mode {figures['supervisor_mode']:.0f})"

@@ -98,13 +98,14 @@ def test_lockstep_over_memq_follows_the_single_diagram(arm):
     logs = run_lockstep(scenario)
     times, force = logs["contact_force"][0], logs["contact_force"][1][0]
     difference = np.abs(np.interp(direct_times, times, force) - direct)
-    # The wire adds 2 x 10 us of transport (MESSAGE_LEAD) and the driver's gravity
-    # compensation at the continuous state (the law removes it at the sample): a few
-    # hundredths of a newton while the force rises at some 20 N/s, then far less.
+    # The wire adds 2 x 10 us of transport (MESSAGE_LEAD, COMMAND_LAG) and the driver's
+    # gravity compensation at the continuous state (the law removes it at the sample): a few
+    # tenths of a millinewton (0.27-0.34 mN measured on the probe arm and the iiwa; a command
+    # one period late, as published at the sample itself, gave 19-20 mN).
     assert direct.max() > 1.5  # the approach has made contact and the force rose
-    assert difference.max() < 0.05
+    assert difference.max() < 2e-3
     settled = direct_times > 0.2
-    assert difference[settled].max() < 0.01
+    assert difference[settled].max() < 1e-3
     # Without a link fault the watchdog never fired.
     assert logs["link_status"][1][1, -1] == 0
 
@@ -122,9 +123,10 @@ def test_lockstep_applies_commands_without_a_step_of_their_own():
     simulator.set_monitor(carry)
     simulator.Initialize()
     simulator.AdvanceTo(0.02)
-    # Per period: up to the messages' lead, the controller's subscribers' update at it, then
-    # to the sample; the robot's command (a fixed input set by pump) adds no fourth.
-    assert simulator.get_num_steps_taken() == 3 * 20
+    # Per period: up to the messages' lead, the controller's subscribers' update at it, to the
+    # sample, to the command's publication just after; the robot's command (a fixed input set
+    # by pump) adds no fifth.
+    assert simulator.get_num_steps_taken() == 4 * 20
 
 
 def test_lockstep_dropped_status_makes_the_supervisor_hold():

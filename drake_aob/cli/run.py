@@ -67,6 +67,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="S",
         help="a link without a new sample this long is stale: hold (default 0.005 s)",
     )
+    parser.add_argument(
+        "--cycle",
+        default="auto",
+        choices=("auto", "fused", "composed"),
+        help="the control sample in one system (fused; the AOB without estimator or re-tuning), "
+        "as simulate composes it, or auto: fused where it runs the controller (default)",
+    )
     parser.add_argument("--log", type=Path, metavar="FILE.lcmlog", help="write an LCM log")
     parser.add_argument(
         "--overwrite", action="store_true", help="replace the log file if it exists"
@@ -117,7 +124,12 @@ def run(arguments: argparse.Namespace) -> int:
         )
 
         process = build_controller_process(
-            scenario, driver, lcm, channels, stale_after=arguments.stale_after
+            scenario,
+            driver,
+            lcm,
+            channels,
+            stale_after=arguments.stale_after,
+            cycle=arguments.cycle,
         )
         duration = arguments.duration if arguments.duration is not None else scenario.duration
         report = run_controller(process, duration, status_timeout=arguments.status_timeout, log=log)

@@ -193,6 +193,25 @@ class UtimeSerializer(SerializerInterface):
         raise TypeError("UtimeSerializer only subscribes (a stamp alone is no message)")
 
 
+class GravityTorque:
+    """The command to a driver that compensates gravity: the law's torque less the driver's
+    compensation (see :class:`DriverGravity`), on a plant context of its own.
+
+    Args:
+        plant: the finalized arm plant (float).
+    """
+
+    def __init__(self, plant: MultibodyPlant):
+        self._plant = plant
+        self._plant_context = plant.CreateDefaultContext()
+
+    def command(self, torque: np.ndarray, arm_state: np.ndarray) -> np.ndarray:
+        """``tau + tau_g(q)`` (N m) for the law's ``torque`` at ``arm_state`` [q; v]."""
+        plant, plant_context = self._plant, self._plant_context
+        plant.SetPositions(plant_context, arm_state[: plant.num_positions()])
+        return torque + plant.CalcGravityGeneralizedForces(plant_context)
+
+
 class DriverGravity(LeafSystem):
     """The law's joint torques less the gravity compensation the robot's driver adds.
 
@@ -210,8 +229,7 @@ class DriverGravity(LeafSystem):
 
     def __init__(self, plant: MultibodyPlant):
         super().__init__()
-        self._plant = plant
-        self._plant_context = plant.CreateDefaultContext()
+        self._gravity = GravityTorque(plant)
         nv = plant.num_velocities()
         self._torque = self.DeclareVectorInputPort("joint_torque", nv)
         self._state = self.DeclareVectorInputPort("arm_state", plant.num_multibody_states())
@@ -223,10 +241,9 @@ class DriverGravity(LeafSystem):
         )
 
     def _calc_torque(self, context, output):
-        plant, plant_context = self._plant, self._plant_context
-        plant.SetPositions(plant_context, self._state.Eval(context)[: plant.num_positions()])
-        gravity = plant.CalcGravityGeneralizedForces(plant_context)
-        output.SetFromVector(self._torque.Eval(context) + gravity)
+        output.SetFromVector(
+            self._gravity.command(self._torque.Eval(context), self._state.Eval(context))
+        )
 
 
 class ToolTipKinematics(LeafSystem):
@@ -250,16 +267,18 @@ class ToolTipKinematics(LeafSystem):
         output.SetFromVector(np.concatenate([p_WoEo_W, v_WEo_W]))
 
 
-def iiwa_status_message(positions: np.ndarray, utime: int) -> bytes:
-    """An encoded ``lcmt_iiwa_status`` of an arm held still at ``positions`` (rad; every
-    velocity, torque and commanded field zero), stamped ``utime`` (us): what a driver sends
-    before the first command, for tests and benchmarks that stand in for it."""
+def iiwa_status_message(
+    positions: np.ndarray, utime: int, velocities: np.ndarray | None = None
+) -> bytes:
+    """An encoded ``lcmt_iiwa_status`` of an arm at ``positions`` (rad) moving at
+    ``velocities`` (rad/s; default still; every torque and commanded field zero), stamped
+    ``utime`` (us): what a driver sends, for tests and benchmarks that stand in for it."""
     status = lcmt_iiwa_status()
     status.utime, status.num_joints = utime, len(positions)
     status.joint_position_measured = list(positions)
     zeros = [0.0] * len(positions)
+    status.joint_velocity_estimated = zeros if velocities is None else list(velocities)
     for name in (
-        "joint_velocity_estimated",
         "joint_position_commanded",
         "joint_position_ipo",
         "joint_torque_measured",

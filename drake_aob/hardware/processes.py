@@ -9,22 +9,26 @@ ports, so that the simulated and the hardware loops are one code path::
                       plant half --measured_force--> ForceTorqueSender --> lcmt_force_torque
                       lcmt_iiwa_command --> IiwaCommandReceiver --joint_torque--> plant half
                           (the driver's gravity compensation: an arm without gravity)
-    controller side:  lcmt_iiwa_status --> IiwaStatusReceiver --> arm_state, ToolTipKinematics
-                      lcmt_force_torque --> LinkWatchdog --> measured_force
-                      controller half --joint_torque--> DriverGravity
-                          --> IiwaCommandSender (position and torque) --> lcmt_iiwa_command
+    controller side:  lcmt_iiwa_status --> IiwaStatusReceiver --> arm_state
+                      lcmt_force_torque --> ControllerCycle (watchdog, tool tip, supervisor,
+                          AOB, feed-forward, law, driver gravity: one system, see
+                          drake_aob.hardware.cycle) or, for the controllers it does not run,
+                          LinkWatchdog, ToolTipKinematics, the controller half, DriverGravity
+                      --joint_torque--> IiwaCommandSender (position and torque)
+                          --> lcmt_iiwa_command
 
 Status and force messages leave :data:`MESSAGE_LEAD` before each control sample, so that a
-sample sees the newest status; the command leaves at the sample itself, right after the
-sample's updates (Drake publishes after the updates of the same time), so a cycle of the
-controller is one step of its Simulator and nothing upstream of the command is computed twice.
-The command's ``utime`` echoes the status it answers: the status-to-command
-latency is measured from the two stamps.
+sample sees the newest status; the command leaves :data:`COMMAND_LAG` after it, so that it
+carries that sample's update (Drake handles a time's update events at the start of the next
+step, its publish events at the end of the step that reaches it). A cycle of the controller is
+one ``AdvanceTo`` (:func:`command_time`). The command's ``utime`` echoes the status it
+answers: the status-to-command latency is measured from the two stamps.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -60,6 +64,8 @@ from pydrake.systems.primitives import (
     VectorLogSink,
 )
 
+from drake_aob.errors import InvalidParameterError
+from drake_aob.hardware.cycle import ControllerCycle, fused_cycle_supported
 from drake_aob.hardware.link import FaultyLink, LinkFault
 from drake_aob.hardware.messages import (
     Clock,
@@ -79,6 +85,7 @@ from drake_aob.scenarios.builder import (
     ControllerHalf,
     PlantHalf,
     add_controller_half,
+    add_desired_force,
     add_plant_half,
 )
 from drake_aob.scenarios.experiment import SimulationRun
@@ -87,6 +94,20 @@ from drake_aob.systems.arm import add_arm
 
 #: How long before a control sample the robot's status and force messages leave, s.
 MESSAGE_LEAD = 1e-5
+#: How long after a control sample its command leaves, s. Drake handles the update events of
+#: a time at the start of the next step, its publish events at the end of the step that
+#: reaches it: a command published at the sample itself would carry the update of the sample
+#: before (one period late, though stamped with the newest status). Published just after,
+#: it carries its own sample's.
+COMMAND_LAG = 1e-5
+
+
+def command_time(k: int, period: float) -> float:
+    """The time to advance the controller's Diagram to for its ``k``-th cycle, s: the sample
+    ``k period`` updated, its command published."""
+    return k * period + COMMAND_LAG
+
+
 #: The command message of each driver convention (:attr:`RobotDriver.messages`).
 COMMAND_MESSAGES = {"iiwa": lcmt_iiwa_command, "panda": lcmt_panda_command}
 
@@ -112,23 +133,35 @@ def load_arm_model(scenario: Scenario) -> tuple[MultibodyPlant, Diagram]:
     return plant, builder.Build()
 
 
+#: How ``run``'s control sample is computed: one system (:mod:`drake_aob.hardware.cycle`), the
+#: composed controller half of ``simulate``, or the first where it runs the scenario's controller.
+CYCLES = ("auto", "fused", "composed")
+
+
 @dataclass
 class ControllerSide:
     """The controller half behind its LCM systems, in a DiagramBuilder.
 
     Attributes:
-        controller: the controller half.
+        controller: the controller half (with a fused cycle, the half whose systems' steps
+            the cycle runs, in a Diagram of its own that is never simulated).
         arm_model: the plant its law computes with.
         systems: the LCM-side systems by key ("status_receiver", "status_time" (its
-            ``time_measured`` port: the status's stamp), "tool_tip_kinematics",
-            "force_subscriber" (its output: the reading, a BasicVector [fz (N); timestamp
-            (s)]), "watchdog", "shutdown", "command_publisher").
+            ``time_measured`` port: the status's stamp), "force_subscriber" (its output: the
+            reading, a BasicVector [fz (N); timestamp (s)]), "shutdown",
+            "command_publisher"; "cycle" with a fused cycle, else "tool_tip_kinematics",
+            "watchdog").
+        outputs: the ports a log or a test reads: "link_status", "supervisor_status",
+            "tool_tip_state", "control", "active_state" (None without an AOB).
+        cycle: the :class:`~drake_aob.hardware.cycle.ControllerCycle`, or None (composed).
     """
 
     controller: ControllerHalf
     arm_model: MultibodyPlant
     systems: dict[str, Any]
-    _model_owner: Diagram = field(repr=False)
+    outputs: dict[str, Any]
+    cycle: ControllerCycle | None
+    _owners: tuple[Diagram, ...] = field(repr=False)
     _relay: DrakeLcm | None = field(default=None, repr=False)
 
     def forward_commands(self) -> None:
@@ -139,13 +172,34 @@ class ControllerSide:
 
     def set_initial_conditions(self, context: Context, arm_state: np.ndarray) -> None:
         """Start the law at the measured ``arm_state``, off the tissue (no force)."""
-        self.controller.set_initial_conditions(context, arm_state, 0.0)
+        if self.cycle is None:
+            self.controller.set_initial_conditions(context, arm_state, 0.0)
+        else:
+            self.cycle.set_initial_conditions(
+                self.cycle.GetMyMutableContextFromRoot(context), arm_state
+            )
 
     def request_shutdown(self, context: Context) -> None:
         """Make the watchdog's reading NaN for good: the supervisor holds, then retracts."""
         source = self.systems["shutdown"]
         source.get_mutable_source_value(source.GetMyMutableContextFromRoot(context)).SetAtIndex(
             0, 1.0
+        )
+
+    def status_readers(self, context: Context) -> tuple[Callable, Callable]:
+        """``(link status, supervisor status)``: functions of no argument that read the two
+        from the states in ``context`` (the root context), without evaluating a port (which
+        runs a Python callback each new sample)."""
+        if self.cycle is not None:
+            own = self.cycle.GetMyContextFromRoot(context)
+            return (lambda: self.cycle.link_status(own)), (
+                lambda: self.cycle.supervisor_status(own)
+            )
+        watchdog, supervisor = self.systems["watchdog"], self.controller.systems["supervisor"]
+        watchdog_context = watchdog.GetMyContextFromRoot(context)
+        supervisor_context = supervisor.GetMyContextFromRoot(context)
+        return (lambda: watchdog.link_status(watchdog_context)), (
+            lambda: supervisor.status(supervisor_context)
         )
 
 
@@ -159,6 +213,7 @@ def add_controller_side(
     stale_after: float = 5e-3,
     approach: bool = True,
     clock: str = "wall",
+    cycle: str = "auto",
 ) -> ControllerSide:
     """Add the controller side (supervisor always on) to ``builder``; the caller adds one
     ``LcmInterfaceSystem`` for ``lcm``, first (see :func:`build_lockstep`). With ``approach``
@@ -166,12 +221,13 @@ def add_controller_side(
     controller is in charge from the start, as in ``simulate``. With ``clock="wall"`` the
     Panda's commands are stamped with the wall clock (call
     :meth:`ControllerSide.forward_commands` after each step); with ``"simulation"`` with the
-    Diagram's time."""
+    Diagram's time. ``cycle`` (one of :data:`CYCLES`): the control sample in one system, as
+    ``simulate``'s composed half, or ``"auto"``: fused where it runs the scenario's
+    controller (:func:`~drake_aob.hardware.cycle.fused_cycle_supported`)."""
+    if cycle not in CYCLES:
+        raise InvalidParameterError("cycle", cycle, f"one of {CYCLES}")
     T = scenario.sample_period
-    arm_model, owner = load_arm_model(scenario)
-    controller = add_controller_half(
-        builder, scenario, arm_model, supervised=True, approach=approach
-    )
+    arm_model, model_owner = load_arm_model(scenario)
     n = arm_model.num_positions()
     add, connect = builder.AddNamedSystem, builder.Connect
     systems: dict[str, Any] = {}
@@ -180,32 +236,75 @@ def add_controller_side(
     arm_state = add("arm_state", Multiplexer([n, n]))
     connect(status.position, arm_state.get_input_port(0))
     connect(status.velocity, arm_state.get_input_port(1))
-    systems["tool_tip_kinematics"] = tool = add("tool_tip_kinematics", ToolTipKinematics(arm_model))
-    connect(arm_state.get_output_port(), tool.get_input_port())
     force_subscriber = add(
         "force_subscriber", LcmSubscriberSystem(channels.force, ForceTorqueSerializer(), lcm)
     )
     systems["force_subscriber"] = force_subscriber
-    systems["watchdog"] = watchdog = add("link_watchdog", LinkWatchdog(T, stale_after))
     systems["shutdown"] = shutdown = add("shutdown_request", ConstantVectorSource([0.0]))
-    connect(force_subscriber.get_output_port(), watchdog.GetInputPort("force_torque_reading"))
-    connect(status.time.GetOutputPort("time_measured"), watchdog.GetInputPort("status_time"))
-    connect(shutdown.get_output_port(), watchdog.GetInputPort("shutdown"))
-    sources = {
-        "arm_state": arm_state.get_output_port(),
-        "measured_force": watchdog.GetOutputPort("measured_force"),
-        "tool_tip_state": tool.get_output_port(),
-    }
-    for name, port in sources.items():
-        for consumer in controller.inputs[name]:
-            connect(port, consumer)
-    gravity = add("gravity_removed", DriverGravity(arm_model))
-    connect(controller.outputs["joint_torque"], gravity.GetInputPort("joint_torque"))
-    connect(arm_state.get_output_port(), gravity.GetInputPort("arm_state"))
+    watchdog = LinkWatchdog(T, stale_after)
+    owners: tuple[Diagram, ...] = (model_owner,)
+    fused = None
+    if cycle != "composed":
+        # The half's systems, built as simulate builds them, for the cycle to run their steps.
+        half_builder = DiagramBuilder()
+        half = add_controller_half(
+            half_builder, scenario, arm_model, supervised=True, approach=approach
+        )
+        half_owner = half_builder.Build()
+        if fused_cycle_supported(half) or cycle == "fused":
+            fused = ControllerCycle(half, half_owner, watchdog, arm_model)
+            owners += (half_owner,)
+    if fused is not None:
+        systems["cycle"] = add("controller_cycle", fused)
+        connect(arm_state.get_output_port(), fused.GetInputPort("arm_state"))
+        connect(status.time.GetOutputPort("time_measured"), fused.GetInputPort("status_time"))
+        connect(force_subscriber.get_output_port(), fused.GetInputPort("force_torque_reading"))
+        connect(shutdown.get_output_port(), fused.GetInputPort("shutdown"))
+        connect(add_desired_force(builder, scenario), fused.GetInputPort("desired_force"))
+        command = fused.GetOutputPort("joint_torque")
+        outputs = {
+            name: fused.GetOutputPort(name)
+            for name in (
+                "link_status",
+                "supervisor_status",
+                "tool_tip_state",
+                "control",
+                "active_state",
+            )
+        }
+    else:
+        half = add_controller_half(builder, scenario, arm_model, supervised=True, approach=approach)
+        tool = add("tool_tip_kinematics", ToolTipKinematics(arm_model))
+        systems["tool_tip_kinematics"] = tool
+        connect(arm_state.get_output_port(), tool.get_input_port())
+        systems["watchdog"] = add("link_watchdog", watchdog)
+        connect(force_subscriber.get_output_port(), watchdog.GetInputPort("force_torque_reading"))
+        connect(status.time.GetOutputPort("time_measured"), watchdog.GetInputPort("status_time"))
+        connect(shutdown.get_output_port(), watchdog.GetInputPort("shutdown"))
+        sources = {
+            "arm_state": arm_state.get_output_port(),
+            "measured_force": watchdog.GetOutputPort("measured_force"),
+            "tool_tip_state": tool.get_output_port(),
+        }
+        for name, port in sources.items():
+            for consumer in half.inputs[name]:
+                connect(port, consumer)
+        gravity = add("gravity_removed", DriverGravity(arm_model))
+        connect(half.outputs["joint_torque"], gravity.GetInputPort("joint_torque"))
+        connect(arm_state.get_output_port(), gravity.GetInputPort("arm_state"))
+        command = gravity.get_output_port()
+        controller, aob = half.systems.get("controller"), half.systems.get("aob")
+        outputs = {
+            "link_status": watchdog.GetOutputPort("link_status"),
+            "supervisor_status": half.systems["supervisor"].GetOutputPort("status"),
+            "tool_tip_state": tool.get_output_port(),
+            "control": None if controller is None else controller.GetOutputPort("control"),
+            "active_state": None if aob is None else aob.GetOutputPort("active_state"),
+        }
     systems["command_publisher"], relay = _add_command_sender(
-        builder, driver, lcm, channels.command, T, gravity.get_output_port(), status, clock
+        builder, driver, lcm, channels.command, T, command, status, clock
     )
-    return ControllerSide(controller, arm_model, systems, owner, relay)
+    return ControllerSide(half, arm_model, systems, outputs, fused, owners, relay)
 
 
 @dataclass(frozen=True)
@@ -292,7 +391,12 @@ def _add_command_sender(
     publisher = add(
         "command_publisher",
         LcmPublisherSystem.Make(
-            channel, message, bus, publish_period=period, use_cpp_serializer=True
+            channel,
+            message,
+            bus,
+            publish_period=period,
+            publish_offset=COMMAND_LAG,
+            use_cpp_serializer=True,
         ),
     )
     connect(sender.get_output_port(), publisher.get_input_port())
@@ -528,8 +632,10 @@ def build_lockstep(
     faults: list[LinkFault] | None = None,
     *,
     stale_after: float = 5e-3,
+    cycle: str = "auto",
 ) -> Lockstep:
-    """Both sides in one Diagram, deterministic: simulation-time stamps, ``memq://`` buses."""
+    """Both sides in one Diagram, deterministic: simulation-time stamps, ``memq://`` buses
+    (``cycle``: see :func:`add_controller_side`)."""
     bus = DrakeLcm("memq://")
     robot_bus = DrakeLcm("memq://")  # the robot's own, where the faulty link picks messages up
     channels = Channels.of(driver)
@@ -549,18 +655,15 @@ def build_lockstep(
         stale_after=stale_after,
         approach=False,
         clock="simulation",
+        cycle=cycle,
     )
     T = scenario.sample_period
     loggers = {
         "contact_force": LogVectorOutput(
             robot.plant.systems["tissue"].GetOutputPort("contact_force"), builder, T
         ),
-        "supervisor_status": LogVectorOutput(
-            controller.controller.systems["supervisor"].GetOutputPort("status"), builder, T
-        ),
-        "link_status": LogVectorOutput(
-            controller.systems["watchdog"].GetOutputPort("link_status"), builder, T
-        ),
+        "supervisor_status": LogVectorOutput(controller.outputs["supervisor_status"], builder, T),
+        "link_status": LogVectorOutput(controller.outputs["link_status"], builder, T),
     }
     diagram = builder.Build()
     clock = [0.0]
@@ -580,12 +683,16 @@ def build_lockstep(
 
 
 def simulate_lockstep(
-    scenario: Scenario, driver: RobotDriver, faults: list[LinkFault] | None = None
+    scenario: Scenario,
+    driver: RobotDriver,
+    faults: list[LinkFault] | None = None,
+    *,
+    cycle: str = "auto",
 ) -> SimulationRun:
     """Run :func:`build_lockstep` for ``scenario.duration`` s with the scenario's simulator
     settings: its loggers' signals as a :class:`~drake_aob.scenarios.experiment.SimulationRun`
     ("contact_force", "supervisor_status", "link_status")."""
-    lockstep = build_lockstep(scenario, driver, faults)
+    lockstep = build_lockstep(scenario, driver, faults, cycle=cycle)
     context = lockstep.create_context()
     simulator = Simulator(lockstep.diagram, context)
     ApplySimulatorConfig(scenario.simulator, simulator)

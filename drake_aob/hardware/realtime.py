@@ -42,6 +42,7 @@ from drake_aob.hardware.processes import (
     RobotSide,
     add_controller_side,
     add_robot_side,
+    command_time,
 )
 from drake_aob.hardware.robots import RobotDriver
 from drake_aob.processes import signal_of
@@ -186,10 +187,15 @@ def build_controller_process(
     channels: Channels,
     *,
     stale_after: float = 5e-3,
+    cycle: str = "auto",
 ) -> ControllerProcess:
+    """The Diagram of ``drake-aob run`` (``cycle``: see
+    :func:`~drake_aob.hardware.processes.add_controller_side`)."""
     builder = DiagramBuilder()
     builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(lcm))
-    side = add_controller_side(builder, scenario, driver, lcm, channels, stale_after=stale_after)
+    side = add_controller_side(
+        builder, scenario, driver, lcm, channels, stale_after=stale_after, cycle=cycle
+    )
     diagram = builder.Build()
     diagram.set_name(f"drake_aob_run_{scenario.name}")
     return ControllerProcess(Simulator(diagram), side, lcm, channels, scenario, driver)
@@ -319,24 +325,18 @@ def _step(simulator: Simulator, side: ControllerSide, time: float) -> None:
 def _trace_ports(side: ControllerSide, context) -> list[tuple[Any, Any, int] | None]:
     """(port, its system's context, the entry) of each of :data:`TRACE_SIGNALS` but the
     desired force (the force: the subscriber's reading as received); None where the
-    controller has no such system (no AOB: no active state)."""
-    systems, half = side.systems, side.controller.systems
-    sources = (
-        (systems["force_subscriber"], None, 0),
-        (half.get("controller"), "control", 0),
-        (half.get("aob"), "active_state", 0),
-        (systems["tool_tip_kinematics"], "tool_tip_state", 2),
-        (half["supervisor"], "status", 0),
+    controller has no such signal (no AOB: no active state)."""
+    outputs = side.outputs
+    ports = (
+        (side.systems["force_subscriber"].get_output_port(), 0),
+        (outputs["control"], 0),
+        (outputs["active_state"], 0),
+        (outputs["tool_tip_state"], 2),
+        (outputs["supervisor_status"], 0),
     )
     return [
-        None
-        if system is None
-        else (
-            system.get_output_port() if name is None else system.GetOutputPort(name),
-            system.GetMyContextFromRoot(context),
-            index,
-        )
-        for system, name, index in sources
+        None if port is None else (port, port.get_system().GetMyContextFromRoot(context), index)
+        for port, index in ports
     ]
 
 
@@ -362,8 +362,6 @@ def _control(process, duration, retract_time, report, status, arrivals, writer=N
     side.set_initial_conditions(context, np.concatenate([status.positions, status.velocities]))
     simulator.Initialize()
     receiver = side.systems["status_time"]
-    watchdog = side.systems["watchdog"]
-    supervisor = side.controller.systems["supervisor"]
     force = side.systems["force_subscriber"]
     ports = {
         "status_time": (receiver.GetOutputPort("time_measured"), receiver),
@@ -372,8 +370,7 @@ def _control(process, duration, retract_time, report, status, arrivals, writer=N
     contexts = {key: system.GetMyContextFromRoot(context) for key, (_, system) in ports.items()}
     # The watchdog's and the supervisor's status read from their states: evaluating their
     # ports would run two Python callbacks a cycle, inside the period though after its compute.
-    watchdog_context = watchdog.GetMyContextFromRoot(context)
-    supervisor_context = supervisor.GetMyContextFromRoot(context)
+    link_status, supervisor_status = side.status_readers(context)
     trace_ports = _trace_ports(side, context) if writer is not None else None
     desired = scenario.controller.desired_force
     previous = {"link": 0, "mode": None}
@@ -392,7 +389,7 @@ def _control(process, duration, retract_time, report, status, arrivals, writer=N
             loop.wait_for(process.lcm, arrived)
             seen.update({channel: arrivals[channel] for channel in streams})
             k += 1
-            loop.timed(lambda k=k: _step(simulator, side, k * T))
+            loop.timed(lambda k=k: _step(simulator, side, command_time(k, T)))
         except KeyboardInterrupt as error:
             if interrupted:  # a second Ctrl-C: stop at once
                 break
@@ -413,11 +410,11 @@ def _control(process, duration, retract_time, report, status, arrivals, writer=N
             report.max_force = (
                 reading if math.isnan(report.max_force) else max(report.max_force, reading)
             )
-        link = watchdog.link_status(watchdog_context)
+        link = link_status()
         if int(link[0]) != previous["link"]:
             previous["link"] = int(link[0])
             report.events.append({"time": now, "event": "link stale" if link[0] else "link fresh"})
-        mode = supervisor.status(supervisor_context)
+        mode = supervisor_status()
         if int(mode[0]) != previous["mode"]:
             previous["mode"] = int(mode[0])
             report.events.append(
@@ -433,9 +430,10 @@ def _control(process, duration, retract_time, report, status, arrivals, writer=N
             stop_at = now + retract_time
         if stop_at is not None and now >= stop_at:
             break
-    link = watchdog.link_status(watchdog_context)
+    link = link_status()
     report.extra.update(
         {
+            "cycle": "composed" if side.cycle is None else "fused",
             "stale_events": int(link[1]),
             "out_of_order_samples": int(link[2]),
             "longest_gap_ms": float(link[3] * 1e3),

@@ -80,11 +80,24 @@ class LinkWatchdog(LeafSystem):
         )
 
     def _update(self, context, discrete_state):
-        x = context.get_discrete_state_vector().CopyToVector()
-        now = context.get_time()
+        discrete_state.get_mutable_vector().SetFromVector(
+            self.advance(
+                context.get_discrete_state_vector().CopyToVector(),
+                context.get_time(),
+                self._status_time.Eval(context)[0],
+                self._reading.Eval(context).GetAtIndex(1),
+            )
+        )
+
+    def advance(
+        self, state: np.ndarray, now: float, status_stamp: float, force_stamp: float
+    ) -> np.ndarray:
+        """The state after the sample at ``now`` (s) that saw the newest status and force
+        stamps (s), for a caller that runs this sample itself."""
+        x = np.array(state)
         for stamp, last, seen in (
-            (self._status_time.Eval(context)[0], LAST_STATUS, STATUS_SEEN),
-            (self._reading.Eval(context).GetAtIndex(1), LAST_FORCE, FORCE_SEEN),
+            (status_stamp, LAST_STATUS, STATUS_SEEN),
+            (force_stamp, LAST_FORCE, FORCE_SEEN),
         ):
             if stamp > x[last]:
                 if x[last] > 0.0:
@@ -96,18 +109,33 @@ class LinkWatchdog(LeafSystem):
         if stale and not x[STALE]:
             x[STALE_EVENTS] += 1
         x[STALE] = float(stale)
-        discrete_state.get_mutable_vector().SetFromVector(x)
+        return x
+
+    @staticmethod
+    def passed_force(state, reading: float, shutdown: float) -> float:
+        """The force passed on, N: the ``reading``, or NaN while the ``state`` is stale or at
+        ``shutdown``."""
+        return math.nan if state[STALE] or shutdown else reading
 
     def _calc_force(self, context, output):
-        x = context.get_discrete_state_vector()
-        bad = x.GetAtIndex(STALE) or self._shutdown.Eval(context)[0]
-        output.SetAtIndex(0, math.nan if bad else self._reading.Eval(context).GetAtIndex(0))
+        output.SetAtIndex(
+            0,
+            self.passed_force(
+                context.get_discrete_state_vector().get_value(),
+                self._reading.Eval(context).GetAtIndex(0),
+                self._shutdown.Eval(context)[0],
+            ),
+        )
 
     def link_status(self, context) -> list[float]:
         """The ``link_status`` output's value in this system's ``context``, read from the
         state without evaluating the port (which runs a Python callback each new sample)."""
-        x = context.get_discrete_state_vector()
-        return [x.GetAtIndex(i) for i in (STALE, STALE_EVENTS, OUT_OF_ORDER, LONGEST_GAP)]
+        return self.status_of(context.get_discrete_state_vector().get_value())
+
+    @staticmethod
+    def status_of(state) -> list[float]:
+        """The ``link_status`` of a watchdog ``state``."""
+        return [float(state[i]) for i in (STALE, STALE_EVENTS, OUT_OF_ORDER, LONGEST_GAP)]
 
     def _calc_status(self, context, output: BasicVector):
         output.SetFromVector(self.link_status(context))

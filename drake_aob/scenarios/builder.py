@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import Context, Diagram, DiagramBuilder
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, OutputPort
 from pydrake.systems.primitives import (
     ConstantVectorSource,
     FirstOrderLowPassFilter,
@@ -692,6 +692,20 @@ class ControllerHalf:
         )
 
 
+def add_desired_force(builder: DiagramBuilder, scenario: Scenario) -> OutputPort:
+    """Add the controller's reference to ``builder``: the desired force (N), through the
+    reference filter when its time constant is positive (:func:`reference_time_constant`)."""
+    desired = builder.AddNamedSystem(
+        "desired_force", ConstantVectorSource([scenario.controller.desired_force])
+    )
+    time_constant = reference_time_constant(scenario)
+    if time_constant > 0.0:
+        shaped = builder.AddNamedSystem("reference_filter", FirstOrderLowPassFilter(time_constant))
+        builder.Connect(desired.get_output_port(), shaped.get_input_port())
+        desired = shaped
+    return desired.get_output_port()
+
+
 def add_controller_half(
     builder: DiagramBuilder,
     scenario: Scenario,
@@ -785,16 +799,7 @@ def add_controller_half(
     rate_ports: dict[str, Any] = {}
 
     if controlled:
-        desired = builder.AddNamedSystem(
-            "desired_force", ConstantVectorSource([config.desired_force])
-        )
-        time_constant = reference_time_constant(scenario)
-        if time_constant > 0.0:
-            shaped = builder.AddNamedSystem(
-                "reference_filter", FirstOrderLowPassFilter(time_constant)
-            )
-            builder.Connect(desired.get_output_port(), shaped.get_input_port())
-            desired = shaped
+        desired = add_desired_force(builder, scenario)
         redesign = None
         if scenario.estimator.enabled:
             redesign = RedesignPolicy(
@@ -866,7 +871,7 @@ def add_controller_half(
                 builder, scenario, motion, aob, systems, consume, force, osc, inputs
             )
         consume(force, controller.GetInputPort("measured_force"))
-        connect(desired.get_output_port(), controller.GetInputPort("desired_force"))
+        connect(desired, controller.GetInputPort("desired_force"))
         if scenario.estimator.enabled:
             settings, nominal = scenario.estimator, design.plant.tissue
             if settings.parameters == "all":

@@ -234,15 +234,53 @@ def AobForceController_(T):
             )
 
         def _update(self, context, discrete_state):
-            state = context.get_discrete_state_vector().CopyToVector()
-            y = self._measured_force.Eval(context)[0]
-            r = self._desired_force.Eval(context)[0]
+            time = context.get_time()
+            discrete_state.set_value(
+                self.advance(
+                    context.get_discrete_state_vector().CopyToVector(),
+                    time,
+                    self._measured_force.Eval(context)[0],
+                    self._desired_force.Eval(context)[0],
+                    applied=self._applied_control.Eval(context)[0] if self.anti_windup else None,
+                    in_contact=(
+                        self._in_contact.Eval(context)[0] > 0.5 if self.supervised else True
+                    ),
+                    # Read at the re-design samples only: the estimator's output is a callback.
+                    stiffness_estimate=(
+                        self._stiffness_estimate.Eval(context)[0]
+                        if self._redesign_due(time)
+                        else None
+                    ),
+                    rates=(
+                        None
+                        if self.retune is None
+                        else [port.Eval(context)[0] for port in self._rate_inputs]
+                    ),
+                )
+            )
+
+        def advance(
+            self,
+            state,
+            time: float,
+            y,
+            r,
+            *,
+            applied=None,
+            in_contact: bool = True,
+            stiffness_estimate=None,
+            rates=None,
+        ) -> np.ndarray:
+            """The state after the sample at ``time`` (s) of the state ``state``: what the
+            update computes from its inputs' values (``y``, ``r`` N; the ``applied`` control
+            with anti_windup, m/s^2; ``in_contact`` when supervised; the
+            ``stiffness_estimate`` at a re-design sample, N/m; the respiration and heart
+            ``rates`` with a re-tune policy, Hz), for a caller that runs this sample itself."""
             if T is float and not (math.isfinite(y) and math.isfinite(r)):
-                require_finite_signals(context.get_time(), measured_force=y, desired_force=r)
+                require_finite_signals(time, measured_force=y, desired_force=r)
             n = self._n
-            applied = None
-            if self.anti_windup:
-                applied = self._applied_control.Eval(context)[0]
+            state = np.array(state)
+            if applied is not None:
                 own = state[n]
                 if math.isfinite(applied) and abs(applied - own) > 1e-9 * (1.0 + abs(own)):
                     # The axis applied another input: predict with what the plant received.
@@ -253,37 +291,37 @@ def AobForceController_(T):
                 new[:n] = estimate
                 new[n] = control
             elif self.retune is not None:
-                self._periodic_update(context, state, new, y, r)
+                self._periodic_update(time, rates, state, new, y, r)
             else:
                 step = self._step if self._redesign_every is None else self._step_for(state[n + 1])
                 new[: n + 1] = step(state[: n + 1], y, r)
-            if (
-                self._redesign_every is not None
-                and round(context.get_time() / self._period) % self._redesign_every == 0
-            ):
-                self._maybe_redesign(context, new, r)
-            if self.supervised and not self._in_contact.Eval(context)[0] > 0.5:
+            if self._redesign_due(time):
+                self._maybe_redesign(stiffness_estimate, new, r)
+            if self.supervised and not in_contact:
                 # Moved by the supervisor: at rest at the force it reads under the applied
                 # control, so that it takes over again from a consistent, unwound state.
                 new[:n] = self.design.resting_estimate(y, applied)
                 new[n] = applied
-            discrete_state.set_value(new)
+            return new
 
-        def _periodic_update(self, context, state, new, y, r):
+        def _redesign_due(self, time: float) -> bool:
+            return (
+                self._redesign_every is not None
+                and round(time / self._period) % self._redesign_every == 0
+            )
+
+        def _periodic_update(self, time, rate_inputs, state, new, y, r):
             n, count = self._n, len(RATE_SOURCES)
             gains, turns, boost = (
                 slice(n + 2, n + 2 + count),
                 slice(n + 2 + count, n + 2 + 2 * count),
                 n + 2 + 2 * count,
             )
-            time = context.get_time()
             rates = {}
-            for (source, port), (low, high) in zip(
-                zip(RATE_SOURCES, self._rate_inputs, strict=True),
-                self.retune.rate_limits,
-                strict=True,
+            for source, rate, (low, high) in zip(
+                RATE_SOURCES, rate_inputs, self.retune.rate_limits, strict=True
             ):
-                rates[source] = min(max(port.Eval(context)[0], low), high)
+                rates[source] = min(max(rate, low), high)
             gain_rates = state[gains]
             if round(time / self._period) % self._retune_every == 0:
                 drift = max(
@@ -326,10 +364,10 @@ def AobForceController_(T):
             new[:n] = estimate
             new[n] = control
 
-        def _maybe_redesign(self, context, new, reference):
-            """At a re-design sample: re-design for the stiffness estimate if it calls for it."""
+        def _maybe_redesign(self, estimate, new, reference):
+            """At a re-design sample: re-design for the stiffness ``estimate`` if it calls for
+            it."""
             n = self._n
-            estimate = self._stiffness_estimate.Eval(context)[0]
             current = new[n + 1]
             nominal, factor = self.design.plant.stiffness, self.redesign.trusted_factor
             trusted = nominal / factor <= estimate <= nominal * factor
@@ -391,25 +429,34 @@ def AobForceController_(T):
             return self._step_in_use
 
         def _calc_control(self, context, output):
-            output.SetAtIndex(0, context.get_discrete_state_vector().GetAtIndex(self._n))
+            output.SetAtIndex(0, self.control(context.get_discrete_state_vector().get_value()))
 
         def _calc_state_estimate(self, context, output):
             state = context.get_discrete_state_vector().CopyToVector()
             output.SetFromVector(state[: self.design.plant.discrete.num_states])
 
+        def control(self, state):
+            """The control ``u`` that ``state`` holds, m/s^2."""
+            return state[self._n]
+
+        def force_prediction(self, state):
+            """The force the model expects at the next sample of ``state``, N:
+            ``C_a (Phi_a x_hat_a + Gamma_a u)``."""
+            design, n = self.design, self._n
+            return design.C_a @ (design.Phi_a @ state[:n] + design.Gamma_a * state[n])
+
+        def active_state(self, state):
+            """``H_d d_hat`` of ``state``, m/s^2."""
+            plant_states = self.design.plant.discrete.num_states
+            return self.design.disturbance.output @ state[plant_states : self._n]
+
         def _calc_force_prediction(self, context, output):
-            # The force the model expects at the next sample: C_a (Phi_a x_hat_a + Gamma_a u).
             state = context.get_discrete_state_vector().CopyToVector()
-            design = self.design
-            n = self._n
-            predicted = design.Phi_a @ state[:n] + design.Gamma_a * state[n]
-            output.SetAtIndex(0, design.C_a @ predicted)
+            output.SetAtIndex(0, self.force_prediction(state))
 
         def _calc_active_state(self, context, output):
             state = context.get_discrete_state_vector().CopyToVector()
-            plant_states = self.design.plant.discrete.num_states
-            disturbance = state[plant_states : self._n]
-            output.SetAtIndex(0, self.design.disturbance.output @ disturbance)
+            output.SetAtIndex(0, self.active_state(state))
 
     return Impl
 

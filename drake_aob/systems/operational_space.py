@@ -248,7 +248,7 @@ def OperationalSpaceController_(T):
             speed limit one sample ahead."""
             return command_bounds(self, list(tau_0), list(b), v, qdd_0, qdd_b)
 
-        def _held_law(self, arm_state, measured_force) -> list[float]:
+        def held_law(self, arm_state, measured_force) -> list[float]:
             """The held state of an update: the law and its interval of commands."""
             tau_0, b, qdd_0, qdd_b = self._law(arm_state, measured_force)
             v = arm_state[self._kinematics.num_positions :].tolist()
@@ -256,7 +256,7 @@ def OperationalSpaceController_(T):
 
         def _update_torque(self, context, discrete_state):
             discrete_state.set_value(
-                self._held_law(self._arm_state.Eval(context), self._measured_force.Eval(context)[0])
+                self.held_law(self._arm_state.Eval(context), self._measured_force.Eval(context)[0])
             )
 
         def _held(self, context):
@@ -269,7 +269,12 @@ def OperationalSpaceController_(T):
                 )
                 return tau_0 + b * command, command
             # Python floats: this runs for every consumer of the torque and the command.
-            held = context.get_discrete_state_vector().get_value().tolist()
+            return self.held_torque(context.get_discrete_state_vector().get_value(), command)
+
+        def held_torque(self, held, command: float) -> tuple[list, float]:
+            """``(tau, u)`` of the held state ``held`` (an update's, :meth:`held_law`) and the
+            command ``command``: the torque (N m) and the command after the clamp (m/s^2)."""
+            held = held.tolist()
             applied = min(max(command, held[6]), held[7])
             return [held[joint] + held[3 + joint] * applied for joint in range(3)], applied
 
@@ -281,7 +286,7 @@ def OperationalSpaceController_(T):
 
         def initial_state(self, arm_state, measured_force: float = 0.0) -> np.ndarray:
             """The held law for a context that starts at ``arm_state``."""
-            return np.array(self._held_law(np.asarray(arm_state, float), measured_force))
+            return np.array(self.held_law(np.asarray(arm_state, float), measured_force))
 
     return Impl
 
@@ -515,7 +520,9 @@ def RedundantOperationalSpaceController_(T):
             """The 3-DOF law's :meth:`OperationalSpaceController.command_bounds`."""
             return command_bounds(self, list(tau_0), list(b), v, qdd_0, qdd_b)
 
-        def _held_law(self, arm_state, measured_force, normal):
+        def held_law(self, arm_state, measured_force, normal=WORLD_Z):
+            """The held state of an update: the law, its interval of commands and the two
+            monitored angles."""
             tau_0, b, qdd_0, qdd_b, monitored = self._law(arm_state, measured_force, normal)
             v = arm_state[self._kinematics.num_positions :]
             # Lists of Python floats (tolist; of AutoDiffXd objects, list): the bounds' scalar
@@ -528,7 +535,7 @@ def RedundantOperationalSpaceController_(T):
 
         def _update_torque(self, context, discrete_state):
             discrete_state.set_value(
-                self._held_law(
+                self.held_law(
                     self._arm_state.Eval(context),
                     self._measured_force.Eval(context)[0],
                     self._normal(context),
@@ -544,7 +551,10 @@ def RedundantOperationalSpaceController_(T):
                     self._normal(context),
                 )
                 return tau_0 + b * command, command
-            held = context.get_discrete_state_vector().get_value()
+            return self.held_torque(context.get_discrete_state_vector().get_value(), command)
+
+        def held_torque(self, held, command: float):
+            """The 3-DOF law's :meth:`OperationalSpaceController.held_torque`."""
             nv = self._kinematics.num_positions
             applied = min(max(command, held[2 * nv]), held[2 * nv + 1])
             return held[:nv] + held[nv : 2 * nv] * applied, applied
@@ -565,7 +575,7 @@ def RedundantOperationalSpaceController_(T):
 
         def initial_state(self, arm_state, measured_force: float = 0.0) -> np.ndarray:
             """The held law for a context that starts at ``arm_state`` (normal: world z)."""
-            return self._held_law(np.asarray(arm_state, float), measured_force, WORLD_Z)
+            return self.held_law(np.asarray(arm_state, float), measured_force, WORLD_Z)
 
     return Impl
 

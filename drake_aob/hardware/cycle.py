@@ -1,0 +1,258 @@
+"""The control sample of ``drake-aob run`` in one system: watchdog, tool tip, supervisor, AOB,
+feed-forward, operational-space law and the driver's gravity, one Python callback a cycle.
+
+In the composed controller half (``simulate``'s) each of those is a LeafSystem of its own,
+and a 1 ms cycle of ``run`` crosses between C++ and Python some fifteen times (each crossing
+costs tens of microseconds on a slow machine, more than most of the arithmetic it wraps).
+:class:`ControllerCycle` runs the same sample in one discrete update: it calls the same
+systems' own step methods (``LinkWatchdog.advance``, :func:`~drake_aob.design.safety.supervise`,
+``AobForceController.advance``, the feed-forward's
+:class:`~drake_aob.design.motion_feedforward.FeedforwardController`, the law's ``held_law``
+and ``held_torque``), on the values the composed systems would read from each other's ports,
+in the order a Drake update gives them: every system's update reads the states of the sample
+before, and the command leaves after the updates. The systems themselves are built by
+:func:`~drake_aob.scenarios.builder.add_controller_half`, the same function ``simulate``
+uses, into a Diagram of their own that is never simulated. A test holds the two loops to the
+same force trace.
+
+It runs the controllers whose per-sample work is all in those systems: the AOB (``aob``,
+``aob_elastic``) with or without the feed-forward, no on-line estimator, no periodic
+re-tuning (:func:`fused_cycle_supported`); ``run`` composes the others as ``simulate`` does.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import BasicVector, Context, Diagram, LeafSystem
+
+from drake_aob.design.motion_feedforward import FEEDFORWARD, FeedforwardController
+from drake_aob.design.safety import (
+    ENGAGED,
+    FAULT,
+    HOLD,
+    MODE,
+    PENETRATION_RATE,
+    axis_command,
+    supervise,
+)
+from drake_aob.errors import InvalidParameterError
+from drake_aob.hardware.messages import READING_SIZE, GravityTorque
+from drake_aob.hardware.watchdog import LinkWatchdog
+from drake_aob.scenarios.builder import ControllerHalf
+from drake_aob.systems.arm import ArmKinematics
+
+#: The controller half's systems the cycle runs (by :class:`ControllerHalf` key).
+FUSED_SYSTEMS = frozenset({"osc", "controller", "aob", "supervisor", "feedforward"})
+
+
+def fused_cycle_supported(half: ControllerHalf) -> bool:
+    """Whether :class:`ControllerCycle` runs this half's sample: a supervised AOB, with or
+    without the feed-forward, nothing else (no estimator, no re-design, no re-tuning)."""
+    aob = half.systems.get("aob")
+    return (
+        aob is not None
+        and "supervisor" in half.systems
+        and set(half.systems) <= FUSED_SYSTEMS
+        and aob.redesign is None
+        and aob.retune is None
+    )
+
+
+class ControllerCycle(LeafSystem):
+    """The control sample of ``run``'s controller side, in one discrete update.
+
+    Input ports:   arm_state [q; v] (rad, rad/s, the status's), status_time (s, its stamp),
+                   force_torque_reading (abstract: BasicVector [fz (N); timestamp (s)]),
+                   shutdown (1: retract and stop), desired_force r (N)
+    Output ports:  joint_torque (N m, the command: the law's torque less the driver's gravity
+                   compensation), tool_tip_state [p_WoEo_W; v_WEo_W] (m, m/s, at the sample),
+                   link_status (the watchdog's), supervisor_status [mode; last fault],
+                   control u (m/s^2, the AOB's), active_state (m/s^2, the AOB's H_d d_hat)
+    State:         discrete groups, updated every ``sample_period``: the watchdog's, the
+                   supervisor's, the AOB's, the feed-forward's (empty without), the law's held
+                   state, the tool tip, the command torque
+
+    Args:
+        half: the controller half whose systems' steps the cycle runs (see
+            :func:`fused_cycle_supported`), built in ``owner``.
+        owner: the Diagram that owns ``half``'s systems (kept alive; never simulated).
+        watchdog: the link watchdog whose step the cycle runs (not in a Diagram).
+        arm_model: the plant the law computes with.
+    """
+
+    def __init__(
+        self,
+        half: ControllerHalf,
+        owner: Diagram,
+        watchdog: LinkWatchdog,
+        arm_model: MultibodyPlant,
+    ):
+        super().__init__()
+        if not fused_cycle_supported(half):
+            raise InvalidParameterError(
+                "controller systems",
+                sorted(half.systems),
+                f"a supervised AOB without estimator or re-tuning, within {sorted(FUSED_SYSTEMS)}",
+            )
+        self._owner = owner
+        self.watchdog = watchdog
+        self.supervisor = half.systems["supervisor"]
+        self.aob = half.systems["aob"]
+        self.law = half.systems["osc"]
+        feedforward = half.systems.get("feedforward")
+        self._feedforward = (
+            None if feedforward is None else FeedforwardController(feedforward.design)
+        )
+        self._kinematics = ArmKinematics(arm_model)
+        self._gravity = GravityTorque(arm_model)
+        self.sample_period = T = watchdog.sample_period
+        n = arm_model.num_velocities()
+        self._arm_state = self.DeclareVectorInputPort("arm_state", 2 * n)
+        self._status_time = self.DeclareVectorInputPort("status_time", 1)
+        self._reading = self.DeclareAbstractInputPort(
+            "force_torque_reading", AbstractValue.Make(BasicVector(READING_SIZE))
+        )
+        self._shutdown = self.DeclareVectorInputPort("shutdown", 1)
+        self._desired_force = self.DeclareVectorInputPort("desired_force", 1)
+        supervisor_context = self.supervisor.CreateDefaultContext()
+        aob_context = self.aob.CreateDefaultContext()
+        law_context = self.law.CreateDefaultContext()
+        initial = {
+            "watchdog": watchdog.CreateDefaultContext().get_discrete_state_vector().CopyToVector(),
+            "supervisor": supervisor_context.get_discrete_state_vector().CopyToVector(),
+            "aob": aob_context.get_discrete_state_vector().CopyToVector(),
+            "feedforward": (
+                np.zeros(0) if feedforward is None else feedforward.design.initial_state()
+            ),
+            "law": law_context.get_discrete_state_vector().CopyToVector(),
+            "tool_tip": np.zeros(6),
+            "command": np.zeros(n),
+        }
+        self._groups = {name: self.DeclareDiscreteState(value) for name, value in initial.items()}
+        self.DeclarePeriodicDiscreteUpdateEvent(T, 0.0, self._update)
+        # State output ports are copied in C++: no Python callback where the command leaves.
+        self.DeclareStateOutputPort("joint_torque", self._groups["command"])
+        self.DeclareStateOutputPort("tool_tip_state", self._groups["tool_tip"])
+        state = {self.xd_ticket()}
+        for name, size, calc in (
+            ("link_status", 4, self.link_status),
+            ("supervisor_status", 2, self.supervisor_status),
+            ("control", 1, lambda context: [self.aob.control(self._group(context, "aob"))]),
+            (
+                "active_state",
+                1,
+                lambda context: [self.aob.active_state(self._group(context, "aob"))],
+            ),
+        ):
+            self.DeclareVectorOutputPort(
+                name,
+                size,
+                lambda context, output, calc=calc: output.SetFromVector(calc(context)),
+                prerequisites_of_calc=state,
+            )
+
+    def _group(self, context: Context, name: str) -> np.ndarray:
+        return context.get_discrete_state(self._groups[name]).get_value()
+
+    def link_status(self, context: Context) -> list[float]:
+        """The watchdog's ``link_status`` in this system's ``context``, from the state."""
+        return LinkWatchdog.status_of(self._group(context, "watchdog"))
+
+    def supervisor_status(self, context: Context) -> list[float]:
+        """The supervisor's ``status`` [mode; last fault] in this system's ``context``."""
+        state = self._group(context, "supervisor")
+        return [float(state[MODE]), float(state[FAULT])]
+
+    def _command(self, supervisor_state, aob_state, feedforward_state) -> tuple[float, float]:
+        """``(axis command, feed-forward)``: what the supervisor passes to the law for the
+        controller's command (the AOB's control plus the feed-forward), m/s^2."""
+        feedforward = 0.0 if self._feedforward is None else float(feedforward_state[FEEDFORWARD])
+        command = float(self.aob.control(aob_state)) + feedforward
+        mode = int(supervisor_state[MODE])
+        limits, kv = self.supervisor.limits, self.supervisor.velocity_gain
+        rate = float(supervisor_state[PENETRATION_RATE])
+        return axis_command(limits, mode, command, rate, kv), feedforward
+
+    def set_initial_conditions(self, context: Context, arm_state: np.ndarray) -> None:
+        """Start the law at ``arm_state``, off the tissue (no force), and the command at the
+        torque it holds there."""
+        context.get_mutable_discrete_state(self._groups["law"]).SetFromVector(
+            self.law.initial_state(arm_state, 0.0)
+        )
+        context.get_mutable_discrete_state(self._groups["command"]).SetFromVector(
+            self._command_for(context, arm_state)
+        )
+
+    def _command_for(self, context: Context, arm_state: np.ndarray) -> np.ndarray:
+        axis, _ = self._command(
+            self._group(context, "supervisor"),
+            self._group(context, "aob"),
+            self._group(context, "feedforward"),
+        )
+        torque, _ = self.law.held_torque(self._group(context, "law"), axis)
+        return self._gravity.command(np.asarray(torque), arm_state)
+
+    def _update(self, context: Context, discrete_state) -> None:
+        now = context.get_time()
+        arm_state = self._arm_state.Eval(context)
+        reading = self._reading.Eval(context)
+        watchdog_state = self._group(context, "watchdog")
+        supervisor_state = self._group(context, "supervisor")
+        aob_state = self._group(context, "aob")
+        feedforward_state = self._group(context, "feedforward")
+        law_state = self._group(context, "law")
+        # Every value below is what the composed systems read from each other's ports at
+        # this sample: outputs of the states before the sample, inputs at the sample.
+        measured = LinkWatchdog.passed_force(
+            watchdog_state, reading.GetAtIndex(0), self._shutdown.Eval(context)[0]
+        )
+        p_WoEo_W, v_WEo_W, _ = self._kinematics.tool_tip(arm_state)
+        axis, feedforward = self._command(supervisor_state, aob_state, feedforward_state)
+        supervisor = self.supervisor
+        new_supervisor, safe, _ = supervise(
+            supervisor.limits,
+            np.array(supervisor_state),
+            now,
+            measured,
+            self.aob.force_prediction(aob_state),
+            float(self.aob.control(aob_state)) + feedforward,
+            -v_WEo_W[2],
+            supervisor.velocity_gain,
+            supervisor.sample_period,
+        )
+        _, applied = self.law.held_torque(law_state, axis)
+        new_aob = self.aob.advance(
+            aob_state,
+            now,
+            safe,
+            self._desired_force.Eval(context)[0],
+            applied=applied - feedforward,
+            in_contact=int(supervisor_state[MODE]) in (ENGAGED, HOLD),
+        )
+        new_feedforward = feedforward_state
+        if self._feedforward is not None:
+            self._feedforward.state = np.array(feedforward_state)
+            self._feedforward.step(safe, -p_WoEo_W[2])
+            new_feedforward = self._feedforward.state
+        new_law = np.asarray(self.law.held_law(arm_state, safe))
+        # The command that leaves after this sample's updates.
+        axis, _ = self._command(new_supervisor, new_aob, new_feedforward)
+        torque, _ = self.law.held_torque(new_law, axis)
+        values = {
+            "watchdog": self.watchdog.advance(
+                watchdog_state,
+                now,
+                self._status_time.Eval(context)[0],
+                reading.GetAtIndex(1),
+            ),
+            "supervisor": new_supervisor,
+            "aob": new_aob,
+            "feedforward": new_feedforward,
+            "law": new_law,
+            "tool_tip": np.concatenate([p_WoEo_W, v_WEo_W]),
+            "command": self._gravity.command(np.asarray(torque), arm_state),
+        }
+        for name, value in values.items():
+            discrete_state.get_mutable_vector(self._groups[name]).SetFromVector(value)
