@@ -91,7 +91,12 @@ def test_fused_cycle_commands_what_the_composed_half_commands(robot, feedforward
     # The first command (the sample at t = 0, published after the next status came in) the
     # composed side compensates gravity at that newer status, the cycle at its sample's.
     assert np.abs(fused[0] - composed[0]).max() < 1e-3
-    assert np.array_equal(fused[1:], composed[1:])
+    # Bit for bit on the 3-DOF arm; on the iiwa the cycle takes the tool tip's velocity from
+    # the law's spatial Jacobian, the composed side from the translational one: a rounding
+    # apart (7e-15 N m at most here).
+    if robot == "probe_arm":
+        assert np.array_equal(fused[1:], composed[1:])
+    assert np.abs(fused[1:] - composed[1:]).max() < 1e-9
 
 
 def test_unsupported_controllers_are_composed_or_refused():
@@ -135,9 +140,9 @@ def test_cycle_ports_and_state():
         "desired_force",
     ]
     context = cycle.CreateDefaultContext()
-    assert context.num_continuous_states() == 0 and context.num_discrete_state_groups() == 7
+    assert context.num_continuous_states() == 0 and context.num_discrete_state_groups() == 3
     # The command and the tool tip are their state groups, copied out in C++.
     for name, value in (("joint_torque", [1.0, -2.0, 3.0]), ("tool_tip_state", np.arange(6.0))):
-        group = {"joint_torque": 6, "tool_tip_state": 5}[name]
+        group = {"joint_torque": 2, "tool_tip_state": 1}[name]
         context.get_mutable_discrete_state(group).SetFromVector(value)
         assert np.array_equal(cycle.GetOutputPort(name).Eval(context), value)

@@ -38,10 +38,9 @@ from drake_aob.design.safety import (
     supervise,
 )
 from drake_aob.errors import InvalidParameterError
-from drake_aob.hardware.messages import READING_SIZE, GravityTorque
+from drake_aob.hardware.messages import READING_SIZE
 from drake_aob.hardware.watchdog import LinkWatchdog
 from drake_aob.scenarios.builder import ControllerHalf
-from drake_aob.systems.arm import ArmKinematics
 
 #: The controller half's systems the cycle runs (by :class:`ControllerHalf` key).
 FUSED_SYSTEMS = frozenset({"osc", "controller", "aob", "supervisor", "feedforward"})
@@ -105,8 +104,6 @@ class ControllerCycle(LeafSystem):
         self._feedforward = (
             None if feedforward is None else FeedforwardController(feedforward.design)
         )
-        self._kinematics = ArmKinematics(arm_model)
-        self._gravity = GravityTorque(arm_model)
         self.sample_period = T = watchdog.sample_period
         n = arm_model.num_velocities()
         self._arm_state = self.DeclareVectorInputPort("arm_state", 2 * n)
@@ -116,34 +113,37 @@ class ControllerCycle(LeafSystem):
         )
         self._shutdown = self.DeclareVectorInputPort("shutdown", 1)
         self._desired_force = self.DeclareVectorInputPort("desired_force", 1)
-        supervisor_context = self.supervisor.CreateDefaultContext()
-        aob_context = self.aob.CreateDefaultContext()
-        law_context = self.law.CreateDefaultContext()
-        initial = {
+        parts = {
             "watchdog": watchdog.CreateDefaultContext().get_discrete_state_vector().CopyToVector(),
-            "supervisor": supervisor_context.get_discrete_state_vector().CopyToVector(),
-            "aob": aob_context.get_discrete_state_vector().CopyToVector(),
+            "supervisor": _initial_state(self.supervisor),
+            "aob": _initial_state(self.aob),
             "feedforward": (
                 np.zeros(0) if feedforward is None else feedforward.design.initial_state()
             ),
-            "law": law_context.get_discrete_state_vector().CopyToVector(),
-            "tool_tip": np.zeros(6),
-            "command": np.zeros(n),
+            "law": _initial_state(self.law),
         }
-        self._groups = {name: self.DeclareDiscreteState(value) for name, value in initial.items()}
+        # The systems' states side by side in one group (one read and one write a sample),
+        # each at its slice; the tool tip and the command in groups of their own, which state
+        # output ports copy out in C++: no Python callback where the command leaves.
+        self._slices, begin = {}, 0
+        for name, value in parts.items():
+            self._slices[name] = slice(begin, begin + value.size)
+            begin += value.size
+        self._work = self.DeclareDiscreteState(np.concatenate(list(parts.values())))
+        self._tool_tip = self.DeclareDiscreteState(6)
+        self._command_group = self.DeclareDiscreteState(n)
         self.DeclarePeriodicDiscreteUpdateEvent(T, 0.0, self._update)
-        # State output ports are copied in C++: no Python callback where the command leaves.
-        self.DeclareStateOutputPort("joint_torque", self._groups["command"])
-        self.DeclareStateOutputPort("tool_tip_state", self._groups["tool_tip"])
+        self.DeclareStateOutputPort("joint_torque", self._command_group)
+        self.DeclareStateOutputPort("tool_tip_state", self._tool_tip)
         state = {self.xd_ticket()}
         for name, size, calc in (
             ("link_status", 4, self.link_status),
             ("supervisor_status", 2, self.supervisor_status),
-            ("control", 1, lambda context: [self.aob.control(self._group(context, "aob"))]),
+            ("control", 1, lambda context: [self.aob.control(self.state_of(context, "aob"))]),
             (
                 "active_state",
                 1,
-                lambda context: [self.aob.active_state(self._group(context, "aob"))],
+                lambda context: [self.aob.active_state(self.state_of(context, "aob"))],
             ),
         ):
             self.DeclareVectorOutputPort(
@@ -153,16 +153,18 @@ class ControllerCycle(LeafSystem):
                 prerequisites_of_calc=state,
             )
 
-    def _group(self, context: Context, name: str) -> np.ndarray:
-        return context.get_discrete_state(self._groups[name]).get_value()
+    def state_of(self, context: Context, name: str) -> np.ndarray:
+        """The state of one of the systems ("watchdog", "supervisor", "aob", "feedforward",
+        "law") in this system's ``context`` (a view)."""
+        return context.get_discrete_state(self._work).get_value()[self._slices[name]]
 
     def link_status(self, context: Context) -> list[float]:
         """The watchdog's ``link_status`` in this system's ``context``, from the state."""
-        return LinkWatchdog.status_of(self._group(context, "watchdog"))
+        return LinkWatchdog.status_of(self.state_of(context, "watchdog"))
 
     def supervisor_status(self, context: Context) -> list[float]:
         """The supervisor's ``status`` [mode; last fault] in this system's ``context``."""
-        state = self._group(context, "supervisor")
+        state = self.state_of(context, "supervisor")
         return [float(state[MODE]), float(state[FAULT])]
 
     def _command(self, supervisor_state, aob_state, feedforward_state) -> tuple[float, float]:
@@ -178,37 +180,35 @@ class ControllerCycle(LeafSystem):
     def set_initial_conditions(self, context: Context, arm_state: np.ndarray) -> None:
         """Start the law at ``arm_state``, off the tissue (no force), and the command at the
         torque it holds there."""
-        context.get_mutable_discrete_state(self._groups["law"]).SetFromVector(
-            self.law.initial_state(arm_state, 0.0)
+        work = context.get_mutable_discrete_state(self._work)
+        state = work.get_value().copy()
+        law = self._slices["law"]
+        state[law] = self.law.initial_state(arm_state, 0.0)
+        work.SetFromVector(state)
+        axis, _ = self._command(*(state[self._slices[name]] for name in COMMAND_PARTS))
+        torque, _ = self.law.held_torque(state[law], axis)
+        self.law.kinematic_terms(arm_state)  # loads the state for the gravity
+        context.get_mutable_discrete_state(self._command_group).SetFromVector(
+            np.asarray(torque) + self.law.gravity()
         )
-        context.get_mutable_discrete_state(self._groups["command"]).SetFromVector(
-            self._command_for(context, arm_state)
-        )
-
-    def _command_for(self, context: Context, arm_state: np.ndarray) -> np.ndarray:
-        axis, _ = self._command(
-            self._group(context, "supervisor"),
-            self._group(context, "aob"),
-            self._group(context, "feedforward"),
-        )
-        torque, _ = self.law.held_torque(self._group(context, "law"), axis)
-        return self._gravity.command(np.asarray(torque), arm_state)
 
     def _update(self, context: Context, discrete_state) -> None:
         now = context.get_time()
         arm_state = self._arm_state.Eval(context)
         reading = self._reading.Eval(context)
-        watchdog_state = self._group(context, "watchdog")
-        supervisor_state = self._group(context, "supervisor")
-        aob_state = self._group(context, "aob")
-        feedforward_state = self._group(context, "feedforward")
-        law_state = self._group(context, "law")
+        state = context.get_discrete_state(self._work).get_value()
+        slices = self._slices
+        watchdog_state, supervisor_state, aob_state, feedforward_state, law_state = (
+            state[slices[name]] for name in ("watchdog", "supervisor", "aob", "feedforward", "law")
+        )
         # Every value below is what the composed systems read from each other's ports at
         # this sample: outputs of the states before the sample, inputs at the sample.
         measured = LinkWatchdog.passed_force(
             watchdog_state, reading.GetAtIndex(0), self._shutdown.Eval(context)[0]
         )
-        p_WoEo_W, v_WEo_W, _ = self._kinematics.tool_tip(arm_state)
+        law = self.law
+        terms = law.kinematic_terms(arm_state)
+        p_WoEo_W, v_WEo_W = law.tool_tip_state(terms, arm_state)
         axis, feedforward = self._command(supervisor_state, aob_state, feedforward_state)
         supervisor = self.supervisor
         new_supervisor, safe, _ = supervise(
@@ -222,8 +222,9 @@ class ControllerCycle(LeafSystem):
             supervisor.velocity_gain,
             supervisor.sample_period,
         )
-        _, applied = self.law.held_torque(law_state, axis)
-        new_aob = self.aob.advance(
+        _, applied = law.held_torque(law_state, axis)
+        new = np.empty_like(state)
+        new[slices["aob"]] = self.aob.advance(
             aob_state,
             now,
             safe,
@@ -231,28 +232,31 @@ class ControllerCycle(LeafSystem):
             applied=applied - feedforward,
             in_contact=int(supervisor_state[MODE]) in (ENGAGED, HOLD),
         )
-        new_feedforward = feedforward_state
         if self._feedforward is not None:
             self._feedforward.state = np.array(feedforward_state)
             self._feedforward.step(safe, -p_WoEo_W[2])
-            new_feedforward = self._feedforward.state
-        new_law = np.asarray(self.law.held_law(arm_state, safe))
+            new[slices["feedforward"]] = self._feedforward.state
+        new[slices["law"]] = law.held_law(arm_state, safe, terms=terms)
+        new[slices["supervisor"]] = new_supervisor
+        new[slices["watchdog"]] = self.watchdog.advance(
+            watchdog_state, now, self._status_time.Eval(context)[0], reading.GetAtIndex(1)
+        )
         # The command that leaves after this sample's updates.
-        axis, _ = self._command(new_supervisor, new_aob, new_feedforward)
-        torque, _ = self.law.held_torque(new_law, axis)
-        values = {
-            "watchdog": self.watchdog.advance(
-                watchdog_state,
-                now,
-                self._status_time.Eval(context)[0],
-                reading.GetAtIndex(1),
-            ),
-            "supervisor": new_supervisor,
-            "aob": new_aob,
-            "feedforward": new_feedforward,
-            "law": new_law,
-            "tool_tip": np.concatenate([p_WoEo_W, v_WEo_W]),
-            "command": self._gravity.command(np.asarray(torque), arm_state),
-        }
-        for name, value in values.items():
-            discrete_state.get_mutable_vector(self._groups[name]).SetFromVector(value)
+        axis, _ = self._command(*(new[slices[name]] for name in COMMAND_PARTS))
+        torque, _ = law.held_torque(new[slices["law"]], axis)
+        discrete_state.get_mutable_vector(self._work).SetFromVector(new)
+        discrete_state.get_mutable_vector(self._tool_tip).SetFromVector(
+            np.concatenate([p_WoEo_W, v_WEo_W])
+        )
+        discrete_state.get_mutable_vector(self._command_group).SetFromVector(
+            np.asarray(torque) + law.gravity()
+        )
+
+
+#: The systems whose states make the command: the supervisor's mode, the AOB's control, the
+#: feed-forward.
+COMMAND_PARTS = ("supervisor", "aob", "feedforward")
+
+
+def _initial_state(system: LeafSystem) -> np.ndarray:
+    return system.CreateDefaultContext().get_discrete_state_vector().CopyToVector()

@@ -193,25 +193,6 @@ class UtimeSerializer(SerializerInterface):
         raise TypeError("UtimeSerializer only subscribes (a stamp alone is no message)")
 
 
-class GravityTorque:
-    """The command to a driver that compensates gravity: the law's torque less the driver's
-    compensation (see :class:`DriverGravity`), on a plant context of its own.
-
-    Args:
-        plant: the finalized arm plant (float).
-    """
-
-    def __init__(self, plant: MultibodyPlant):
-        self._plant = plant
-        self._plant_context = plant.CreateDefaultContext()
-
-    def command(self, torque: np.ndarray, arm_state: np.ndarray) -> np.ndarray:
-        """``tau + tau_g(q)`` (N m) for the law's ``torque`` at ``arm_state`` [q; v]."""
-        plant, plant_context = self._plant, self._plant_context
-        plant.SetPositions(plant_context, arm_state[: plant.num_positions()])
-        return torque + plant.CalcGravityGeneralizedForces(plant_context)
-
-
 class DriverGravity(LeafSystem):
     """The law's joint torques less the gravity compensation the robot's driver adds.
 
@@ -229,7 +210,8 @@ class DriverGravity(LeafSystem):
 
     def __init__(self, plant: MultibodyPlant):
         super().__init__()
-        self._gravity = GravityTorque(plant)
+        self._plant = plant
+        self._plant_context = plant.CreateDefaultContext()
         nv = plant.num_velocities()
         self._torque = self.DeclareVectorInputPort("joint_torque", nv)
         self._state = self.DeclareVectorInputPort("arm_state", plant.num_multibody_states())
@@ -241,9 +223,10 @@ class DriverGravity(LeafSystem):
         )
 
     def _calc_torque(self, context, output):
-        output.SetFromVector(
-            self._gravity.command(self._torque.Eval(context), self._state.Eval(context))
-        )
+        plant, plant_context = self._plant, self._plant_context
+        plant.SetPositions(plant_context, self._state.Eval(context)[: plant.num_positions()])
+        gravity = plant.CalcGravityGeneralizedForces(plant_context)
+        output.SetFromVector(self._torque.Eval(context) + gravity)
 
 
 class ToolTipKinematics(LeafSystem):

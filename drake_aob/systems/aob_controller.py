@@ -429,7 +429,7 @@ def AobForceController_(T):
             return self._step_in_use
 
         def _calc_control(self, context, output):
-            output.SetAtIndex(0, self.control(context.get_discrete_state_vector().get_value()))
+            output.SetAtIndex(0, context.get_discrete_state_vector().GetAtIndex(self._n))
 
         def _calc_state_estimate(self, context, output):
             state = context.get_discrete_state_vector().CopyToVector()

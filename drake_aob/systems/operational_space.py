@@ -206,10 +206,29 @@ def OperationalSpaceController_(T):
             tau_0, b, _, _ = self._law(arm_state, measured_force)
             return np.array(tau_0), np.array(b)
 
-        def _law(self, arm_state, measured_force):
+        def kinematic_terms(self, arm_state):
+            """The arm's terms the law computes with at ``arm_state``
+            (:meth:`~drake_aob.systems.arm.ArmKinematics.operational_space_terms`), loaded
+            into the law's own context (see :meth:`tool_tip_state`, :meth:`gravity`)."""
+            return self._kinematics.operational_space_terms(arm_state)
+
+        def tool_tip_state(self, terms, arm_state) -> tuple[list, list]:
+            """``(p_WoEo_W, v_WEo_W)`` (m, m/s) of the ``terms`` at ``arm_state``."""
+            v = arm_state[self._kinematics.num_positions :].tolist()
+            return terms[0], _times(terms[1], v)
+
+        def gravity(self):
+            """``tau_g`` (N m) at the arm state of the last terms computed."""
+            kinematics = self._kinematics
+            return kinematics.plant.CalcGravityGeneralizedForces(kinematics.context)
+
+        def _law(self, arm_state, measured_force, terms=None):
             """``(tau_0, b, qdd_0, qdd_b)``: the torque and the joint acceleration it gives,
-            each affine in ``u``, as lists (of float or AutoDiffXd: the same arithmetic)."""
-            p, J, Jdot_v, M, tau_bias = self._kinematics.operational_space_terms(arm_state)
+            each affine in ``u``, as lists (of float or AutoDiffXd: the same arithmetic);
+            ``terms``: :meth:`kinematic_terms` of ``arm_state``, if computed already."""
+            if terms is None:
+                terms = self.kinematic_terms(arm_state)
+            p, J, Jdot_v, M, tau_bias = terms
             v = arm_state[self._kinematics.num_positions :].tolist()
             tip_velocity = _times(J, v)
             kp, kd = self.position_gain, self.damping_gain
@@ -248,9 +267,10 @@ def OperationalSpaceController_(T):
             speed limit one sample ahead."""
             return command_bounds(self, list(tau_0), list(b), v, qdd_0, qdd_b)
 
-        def held_law(self, arm_state, measured_force) -> list[float]:
-            """The held state of an update: the law and its interval of commands."""
-            tau_0, b, qdd_0, qdd_b = self._law(arm_state, measured_force)
+        def held_law(self, arm_state, measured_force, terms=None) -> list[float]:
+            """The held state of an update: the law and its interval of commands (``terms``:
+            see :meth:`_law`)."""
+            tau_0, b, qdd_0, qdd_b = self._law(arm_state, measured_force, terms)
             v = arm_state[self._kinematics.num_positions :].tolist()
             return [*tau_0, *b, *self.command_bounds(tau_0, b, v, qdd_0, qdd_b)]
 
@@ -472,12 +492,29 @@ def RedundantOperationalSpaceController_(T):
             tau_0, b, *_ = self._law(arm_state, measured_force, normal, monitor=False)
             return tau_0, b
 
-        def _law(self, arm_state, measured_force, normal, monitor=True):
+        def kinematic_terms(self, arm_state):
+            """The arm's terms the law computes with at ``arm_state``
+            (:meth:`~drake_aob.systems.arm.ArmKinematics.spatial_terms`), loaded into the
+            law's own context (see :meth:`tool_tip_state`, :meth:`gravity`)."""
+            return self._kinematics.spatial_terms(arm_state)
+
+        def tool_tip_state(self, terms, arm_state):
+            """``(p_WoEo_W, v_WEo_W)`` (m, m/s) of the ``terms`` at ``arm_state``."""
+            return terms[1], terms[2][3:] @ arm_state[self._kinematics.num_positions :]
+
+        def gravity(self):
+            """The 3-DOF law's :meth:`OperationalSpaceController.gravity`."""
+            kinematics = self._kinematics
+            return kinematics.plant.CalcGravityGeneralizedForces(kinematics.context)
+
+        def _law(self, arm_state, measured_force, normal, monitor=True, terms=None):
             """``(tau_0, b, qdd_0, qdd_b, [orientation error, null-space drift])`` (arrays of
             float or AutoDiffXd: the same arithmetic); without ``monitor`` the last is None
             (the norms' derivatives are infinite at zero error: the continuous law that Drake
             linearises leaves them out)."""
-            R_WE, p, J, bias, M, tau_bias = self._kinematics.spatial_terms(arm_state)
+            if terms is None:
+                terms = self.kinematic_terms(arm_state)
+            R_WE, p, J, bias, M, tau_bias = terms
             n = self._kinematics.num_positions
             q, v = arm_state[:n], arm_state[n:]
             twist = J @ v
@@ -520,10 +557,13 @@ def RedundantOperationalSpaceController_(T):
             """The 3-DOF law's :meth:`OperationalSpaceController.command_bounds`."""
             return command_bounds(self, list(tau_0), list(b), v, qdd_0, qdd_b)
 
-        def held_law(self, arm_state, measured_force, normal=WORLD_Z):
+        def held_law(self, arm_state, measured_force, normal=WORLD_Z, terms=None):
             """The held state of an update: the law, its interval of commands and the two
-            monitored angles."""
-            tau_0, b, qdd_0, qdd_b, monitored = self._law(arm_state, measured_force, normal)
+            monitored angles (``terms``: :meth:`kinematic_terms` of ``arm_state``, if computed
+            already)."""
+            tau_0, b, qdd_0, qdd_b, monitored = self._law(
+                arm_state, measured_force, normal, terms=terms
+            )
             v = arm_state[self._kinematics.num_positions :]
             # Lists of Python floats (tolist; of AutoDiffXd objects, list): the bounds' scalar
             # loop is several times slower on numpy scalars, and gives the same numbers.
