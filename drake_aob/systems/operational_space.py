@@ -62,17 +62,18 @@ def command_bounds(law, tau_0: list, b: list, v=None, qdd_0=None, qdd_b=None) ->
         gains = gains + [period * qdd for qdd in qdd_b]
         limits = limits + law._velocity_limits
     for value, gain, limit in zip(values, gains, limits, strict=True):
-        # |value + gain u| <= limit.
+        # |value + gain u| <= limit. Comparisons, not max/min: the same choice (the bound in
+        # hand kept on a tie or a NaN) without two calls an entry.
         if gain > 0.0:
-            low, high = (
-                max(low, (-limit - value) / gain),
-                min(high, (limit - value) / gain),
-            )
+            lower, upper = (-limit - value) / gain, (limit - value) / gain
         elif gain < 0.0:
-            low, high = (
-                max(low, (limit - value) / gain),
-                min(high, (-limit - value) / gain),
-            )
+            lower, upper = (limit - value) / gain, (-limit - value) / gain
+        else:
+            continue
+        if lower > low:
+            low = lower
+        if upper < high:
+            high = upper
     if low > high:
         # The law alone exceeds a limit: the least violating command.
         low = high = 0.5 * (low + high)
@@ -524,9 +525,11 @@ def RedundantOperationalSpaceController_(T):
                 self._world_z_frame if normal is WORLD_Z else self._desired_frame(normal)
             )
             # (x_E x x_D + y_E x y_D + z_E x z_D) / 2, as the vee of a skew matrix.
-            P = R_WD @ R_WE.T
+            # On the rows as lists: indexing a numpy array entry by entry costs more than the
+            # arithmetic (the same numbers).
+            P = (R_WD @ R_WE.T).tolist()
             rotation_error = 0.5 * np.array(
-                [P[2, 1] - P[1, 2], P[0, 2] - P[2, 0], P[1, 0] - P[0, 1]]
+                [P[2][1] - P[1][2], P[0][2] - P[2][0], P[1][0] - P[0][1]]
             )
             alpha = kp * rotation_error - kd * omega
             a = kp * (self.hold_position - p) - kd * tip_velocity
@@ -544,13 +547,15 @@ def RedundantOperationalSpaceController_(T):
             null = posture - JT_Lambda @ (J_M_inverse @ posture)
             b = JT_Lambda @ command_direction
             # The measured contact force, fed forward: J_v^T F_hat_Eo_W with F along n.
-            tau_0 = task + null + tau_bias - (J[3:].T @ normal) * measured_force
-            qdd_0, qdd_b = M_inverse @ (task + null), M_inverse @ b
+            joint_torque = task + null
+            tau_0 = joint_torque + tau_bias - (J[3:].T @ normal) * measured_force
+            qdd_0, qdd_b = M_inverse @ joint_torque, M_inverse @ b
             if not monitor:
                 return tau_0, b, qdd_0, qdd_b, None
-            swing = _cross(R_WE[:, 2], normal)
+            z_E = R_WE[:, 2]
+            swing = _cross(z_E.tolist(), normal.tolist())
             drift = posture_error - M_inverse @ (JT_Lambda @ (J @ posture_error))
-            monitored = [np.arctan2(np.sqrt(swing @ swing), -(R_WE[:, 2] @ normal))]
+            monitored = [np.arctan2(np.sqrt(swing @ swing), -(z_E @ normal))]
             return tau_0, b, qdd_0, qdd_b, [*monitored, np.sqrt(drift @ drift)]
 
         def command_bounds(self, tau_0, b, v=None, qdd_0=None, qdd_b=None):
