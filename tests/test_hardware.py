@@ -439,7 +439,8 @@ def test_stand_in_applies_commands_as_drakes_subscriber_in_one_step_a_period(arm
     side.set_initial_conditions(reference.get_mutable_context())
     reference.Initialize()
     lcm = DrakeLcm("memq://")
-    process = build_robot_process(scenario, driver, lcm, channels)
+    # Stamped k us, far off the wall clock: the Panda's command timeout would hold the arm.
+    process = build_robot_process(scenario, driver, lcm, channels, expire_commands=False)
     process.side.set_initial_conditions(process.simulator.get_mutable_context())
     process.simulator.Initialize()
     n = side.plant.arm.num_positions()

@@ -1,10 +1,11 @@
 """Stand in for the robot: the scenario's arm, tissue contact, motion and force sensor in real
 time, publishing the driver's status and the sensor's lcmt_force_torque every period and
-applying the joint commands it receives as the driver does (gravity compensated). --fault
-injects link faults (drop-status, drop-force, freeze-status, freeze-force, delay,
-out-of-order). It stops at --duration, at Ctrl-C (exit 130) or SIGTERM (exit 143), or once
-the controller has stopped sending; then it reports its timing and the compensation against
-the motion it knows.
+applying the joint commands it receives as the driver does (gravity compensated; a command
+older than --command-timeout makes it hold, as the driver does). --fault injects link faults
+(drop-status, drop-force, freeze-status, freeze-force, delay, out-of-order). It stops at
+--duration, at Ctrl-C (exit 130) or SIGTERM (exit 143), or once the controller has stopped
+sending (no command within --start-timeout of the start: exit 2); then it reports its timing,
+the command timeouts and the compensation against the motion it knows.
 """
 
 from __future__ import annotations
@@ -18,6 +19,9 @@ import numpy as np
 
 from drake_aob.cli.common import finite_float, print_json
 from drake_aob.cli.run import add_link_arguments
+
+#: How long the stand-in waits for the first command before it gives up (exit 2), s.
+START_TIMEOUT = 120.0
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -36,6 +40,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=1.0,
         metavar="S",
         help="stop this long after the last command (default 1 s)",
+    )
+    parser.add_argument(
+        "--command-timeout",
+        type=finite_float,
+        metavar="S",
+        help="a command older than this makes the robot hold, as its driver does (default "
+        "the driver's: 0.05 s for the iiwa convention, drake-iiwa-driver's --command_expire; "
+        "0.1 s for the Panda, drake-franka-driver's --expire_sec)",
+    )
+    parser.add_argument(
+        "--start-timeout",
+        type=finite_float,
+        default=START_TIMEOUT,
+        metavar="S",
+        help=f"no command this long after the start: exit 2 (default {START_TIMEOUT:g} s)",
     )
 
 
@@ -94,15 +113,24 @@ def compensation(process, report) -> dict:
 
 def run(arguments: argparse.Namespace) -> int:
     from drake_aob.cli.run import link_setup
+    from drake_aob.errors import require_positive
     from drake_aob.hardware.link import parse_link_fault
 
     faults = [parse_link_fault(text) for text in arguments.fault]
+    require_positive("--start-timeout", arguments.start_timeout, "s")
     try:
         scenario, driver, lcm, channels = link_setup(arguments)
         from drake_aob.hardware.realtime import build_robot_process, format_report, run_robot
 
-        process = build_robot_process(scenario, driver, lcm, channels, faults)
-        report = run_robot(process, arguments.duration, idle_exit=arguments.idle_exit)
+        process = build_robot_process(
+            scenario, driver, lcm, channels, faults, command_timeout=arguments.command_timeout
+        )
+        report = run_robot(
+            process,
+            arguments.duration,
+            idle_exit=arguments.idle_exit,
+            start_timeout=arguments.start_timeout,
+        )
     except KeyboardInterrupt as error:
         from drake_aob.processes import signal_of
 

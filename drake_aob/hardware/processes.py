@@ -426,6 +426,8 @@ class CommandInput:
         self._serializer = _Serializer_[COMMAND_MESSAGES[driver.messages]]()
         self._value = port.FixValue(context, self._serializer.CreateDefaultValue())
         self._lcm, self._newest = lcm, None
+        #: The URL of the bus the commands arrive on.
+        self.lcm_url = lcm.get_lcm_url()
         #: The newest command's ``utime``, s (None before the first).
         self.stamp: float | None = None
         lcm.Subscribe(channel, self._keep)
@@ -441,6 +443,11 @@ class CommandInput:
         self._serializer.Deserialize(self._newest, self._value.GetMutableData())
         self.stamp, self._newest = message_utime(self._newest) * 1e-6, None
         return True
+
+    def write(self, data: bytes) -> None:
+        """Apply ``data``, an encoded command of the driver's type that the driver makes
+        itself (its hold after a command timeout): :attr:`stamp` stays the newest received."""
+        self._serializer.Deserialize(data, self._value.GetMutableData())
 
 
 @dataclass

@@ -32,6 +32,7 @@ from pydrake.systems.primitives import LogVectorOutput
 
 from drake_aob.design.safety import FAULTS, MODES
 from drake_aob.errors import DrakeAobError
+from drake_aob.hardware.command_timeout import CommandTimeout, encoded_command, expired_torque
 from drake_aob.hardware.lcmlog import CONTROLLER_CHANNEL, LcmLogWriter, trace_message
 from drake_aob.hardware.link import FaultyLink, LinkFault
 from drake_aob.hardware.messages import restamped
@@ -445,7 +446,14 @@ def _control(process, duration, retract_time, report, status, arrivals, writer=N
 
 @dataclass
 class RobotProcess:
-    """The Diagram of ``drake-aob sim-robot``, its buses and its faulty link."""
+    """The Diagram of ``drake-aob sim-robot``, its buses and its faulty link.
+
+    With a ``timeout`` it does what the robot's driver does when the commands stop
+    (:mod:`drake_aob.hardware.command_timeout`): once the newest command is stale it holds
+    (the iiwa convention: the pose braked; the Panda: its joints damped) until a fresh one
+    comes. :attr:`expiries` and :attr:`resumes` are the times (s, its clock) it began and ended
+    a hold.
+    """
 
     simulator: Simulator
     side: RobotSide
@@ -456,16 +464,61 @@ class RobotProcess:
     scenario: Scenario
     loggers: dict[str, Any]
     clock: list[float] = field(default_factory=lambda: [0.0])
+    timeout: CommandTimeout | None = None
+    #: The wall clock (s of the epoch) the Panda's ``utime`` is checked against.
+    wall_clock: Callable[[], float] = time.time
+    expiries: list[float] = field(default_factory=list)
+    resumes: list[float] = field(default_factory=list)
+    _received: float | None = field(default=None, repr=False)
+    _held_pose: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def holding(self) -> bool:
+        """Whether the driver holds because the command has expired."""
+        return self._held_pose is not None
 
     def step(self, now: float) -> bool:
-        """One cycle: apply the newest command, advance to ``now`` (s), and send the status
-        and force published on the way through the link; whether a new command came."""
+        """One cycle: apply the newest command (or the driver's hold, if it has expired),
+        advance to ``now`` (s), and send the status and force published on the way through
+        the link; whether a new command came."""
         commanded = self.command.apply()
+        if self.timeout is not None:
+            self._check_command(commanded)
         self.simulator.AdvanceTo(now)
         self.clock[0] = now
         self.local.HandleSubscriptions(0)
         self.link.flush(now)
         return commanded
+
+    def _check_command(self, commanded: bool) -> None:
+        """A driver's tick: the command's age against its timeout (none before the first)."""
+        context = self.simulator.get_mutable_context()
+        start = context.get_time()
+        if commanded:
+            self._received = start
+        if self._received is None:
+            return
+        stale = self.timeout.stale(self._received, start, self.command.stamp, self.wall_clock())
+        arm = self.side.plant.arm
+        arm_context = arm.GetMyMutableContextFromRoot(context)
+        if self.holding and commanded and not stale:
+            self._held_pose = None  # the fresh command is already in the receiver's input
+            self.resumes.append(start)
+        elif not self.holding and stale:
+            self._held_pose = arm.GetPositions(arm_context)
+            self.expiries.append(start)
+        if not self.holding:
+            return
+        messages = self.timeout.messages
+        if messages == "iiwa":  # braked: at the pose, at rest, whatever the tissue pushes
+            arm.SetPositions(arm_context, self._held_pose)
+            arm.SetVelocities(arm_context, np.zeros(arm.num_velocities()))
+        tissue = self.side.plant.systems["tissue"]
+        contact = tissue.GetOutputPort("generalized_contact_force").Eval(
+            tissue.GetMyContextFromRoot(context)
+        )
+        torque = expired_torque(messages, arm.GetVelocities(arm_context), contact)
+        self.command.write(encoded_command(messages, arm.GetPositions(arm_context), torque))
 
 
 def build_robot_process(
@@ -474,9 +527,23 @@ def build_robot_process(
     lcm: DrakeLcm,
     channels: Channels,
     faults: list[LinkFault] | None = None,
+    *,
+    command_timeout: float | None = None,
+    expire_commands: bool = True,
+    wall_clock: Callable[[], float] = time.time,
 ) -> RobotProcess:
     """The stand-in: commands from ``lcm``; status and force through a :class:`FaultyLink`
-    from its own ``memq://`` bus to ``lcm``."""
+    from its own ``memq://`` bus to ``lcm``.
+
+    Args:
+        command_timeout: s, how old a command may get before the driver holds (None: the
+            driver's default, :data:`~drake_aob.hardware.command_timeout.DEFAULT_COMMAND_TIMEOUTS`).
+        expire_commands: False: the last command is applied for as long as no other comes
+            (no driver does that; for comparison).
+        wall_clock: s of the epoch, the clock the Panda's status is stamped with and its
+            commands' ``utime`` is checked against.
+    """
+    timeout = CommandTimeout.of(driver.messages, command_timeout) if expire_commands else None
     local = DrakeLcm("memq://")
     builder = DiagramBuilder()
     # Its messages leave at the end of each period (no lead: in a Diagram of its own, the
@@ -517,19 +584,44 @@ def build_robot_process(
 
     def forward(channel: str, data: bytes) -> None:
         if channel in restamp:
-            data = restamped(data, round(time.time() * 1e6))
+            data = restamped(data, round(wall_clock() * 1e6))
         link.send(channel, data, clock[0])
 
     for channel in (channels.status, channels.force):
         local.Subscribe(channel, lambda data, channel=channel: forward(channel, data))
-    return RobotProcess(simulator, side, command, local, link, channels, scenario, loggers, clock)
+    return RobotProcess(
+        simulator,
+        side,
+        command,
+        local,
+        link,
+        channels,
+        scenario,
+        loggers,
+        clock,
+        timeout=timeout,
+        wall_clock=wall_clock,
+    )
 
 
 def run_robot(
-    process: RobotProcess, duration: float | None, *, idle_exit: float = 1.0
+    process: RobotProcess,
+    duration: float | None,
+    *,
+    idle_exit: float = 1.0,
+    start_timeout: float | None = None,
 ) -> TimingReport:
     """The stand-in in real time until ``duration`` s, Ctrl-C, or ``idle_exit`` s without a
-    new command once commands have come (the controller has stopped)."""
+    new command once commands have come (the controller has stopped).
+
+    No command within ``start_timeout`` s of the start (None: no limit):
+    :class:`LinkTimeoutError` (``sim-robot`` does not wait for ever for a controller that is
+    not coming). ``report.extra`` has the command
+    timeouts (:class:`RobotProcess`): ``command_timeouts``, how many holds the controller came
+    back from (the hold after its last command, as it stops, is not counted: it is in the
+    events with the others), ``command_timeout_first_s``, when the first of those began (s),
+    and ``command_timeout_s``, the driver's tolerance (null: no timeout).
+    """
     simulator, side = process.simulator, process.side
     T = process.scenario.sample_period
     context = simulator.get_mutable_context()
@@ -557,6 +649,12 @@ def run_robot(
                 first_command = now if first_command is None else first_command
             if last_new is not None and now - last_new > idle_exit:
                 break
+            if first_command is None and start_timeout is not None and now > start_timeout:
+                raise LinkTimeoutError(
+                    f"no command on channel {process.channels.command} at "
+                    f"{process.command.lcm_url} within {start_timeout:g} s of the start (is "
+                    "drake-aob run running?)"
+                )
     except KeyboardInterrupt as error:
         report.extra["interrupted"] = True
         report.interrupted_by = signal_of(error)
@@ -564,4 +662,22 @@ def run_robot(
     report.extra["messages_dropped"] = process.link.dropped
     report.extra["first_command_s"] = first_command
     report.extra["last_command_s"] = last_new
+    report.extra.update(command_timeout_figures(process, last_new))
+    for time_s, event in sorted(
+        [(t, "command timeout") for t in process.expiries]
+        + [(t, "command resumed") for t in process.resumes]
+    ):
+        report.events.append({"time": time_s, "event": event})
     return report
+
+
+def command_timeout_figures(process: RobotProcess, last_command: float | None) -> dict[str, Any]:
+    """``command_timeouts`` (the holds that began before ``last_command``, s: the controller
+    came back from them), ``command_timeout_first_s`` (when the first began, s, or None) and
+    ``command_timeout_s`` (the driver's tolerance, s, or None without a timeout)."""
+    stalls = [t for t in process.expiries if last_command is not None and t < last_command]
+    return {
+        "command_timeouts": len(stalls),
+        "command_timeout_first_s": stalls[0] if stalls else None,
+        "command_timeout_s": None if process.timeout is None else process.timeout.seconds,
+    }
