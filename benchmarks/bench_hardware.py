@@ -3,7 +3,7 @@
 traffic on the machine's interfaces), against ``drake-aob simulate breathing --arm R``.
 
     python benchmarks/bench_hardware.py [--robot probe_arm iiwa14 panda] [--duration 10]
-        [--priority normal fifo] [--no-reference]
+        [--priority normal fifo] [--no-reference] [--stall S] [--command-timeout S]
 
 Each pair runs in ``unshare -n`` (loopback only, ``ip route add 224.0.0.0/4 dev lo``: LCM
 multicast needs the route), exactly as a user types it: ``drake-aob sim-robot --robot R --lcm
@@ -17,6 +17,12 @@ ratio of ``drake-aob simulate breathing --arm R`` (run once per robot, unless
 (``uptime``) is printed before and after each pair. Targets on a 2-core machine: compute p99
 <= 300 us, missed periods <= 1 % (<= 0.1 % under SCHED_FIFO), latency median <= 1.5 ms.
 Figures measured while other work loads the machine are pessimistic.
+
+``--stall S`` stops the controller (SIGSTOP, then SIGCONT) for ``S`` s once it has sent
+``--duration`` x 500 commands (about halfway), as a stalled controller process: the stand-in's
+report then shows its command timeouts and the largest force (``--command-timeout`` is passed
+on to ``sim-robot``: a large one, say 1000 s, keeps applying the last command as a robot never
+does).
 """
 
 from __future__ import annotations
@@ -25,25 +31,43 @@ import argparse
 import json
 import os
 import shlex
+import signal
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 URL = "udpm://239.255.76.67:7667?ttl=0"
 
 
-def run_pair(robot: str, duration: float, fifo: bool) -> tuple[dict, dict]:
-    """The stand-in and the controller of ``robot`` for ``duration`` s: their JSON reports."""
+def run_pair(
+    robot: str,
+    duration: float,
+    fifo: bool,
+    stall: float = 0.0,
+    command_timeout: float | None = None,
+) -> tuple[dict, dict]:
+    """The stand-in and the controller of ``robot`` for ``duration`` s: their JSON reports
+    (``stall`` s: the controller stopped halfway, see the module's docstring)."""
     folder = Path(tempfile.mkdtemp(prefix="bench_hardware_"))
     prefix = "chrt -f 50 " if fifo else ""
-    command = f"{prefix}{shlex.quote(sys.executable)} -m drake_aob.cli.main"
+    python = shlex.quote(sys.executable)
+    command = f"{prefix}{python} -m drake_aob.cli.main"
+    timeout = "" if command_timeout is None else f" --command-timeout {command_timeout}"
+    channel = "PANDA_COMMAND" if robot == "panda" else "IIWA_COMMAND"
     robot = shlex.quote(robot)
+    watch = (
+        f"{python} {shlex.quote(__file__)} --stall-watch {folder}/run.pid {channel} "
+        f"{round(duration * 500)} {stall} & "
+        if stall > 0.0
+        else ""
+    )
     script = (
         "ip link set lo up && ip route add 224.0.0.0/4 dev lo && "
-        f"{command} sim-robot --robot {robot} --lcm '{URL}' --json > {folder}/sim.json & "
+        f"{command} sim-robot --robot {robot} --lcm '{URL}' --json{timeout} > {folder}/sim.json & "
         f"{command} run --robot {robot} --lcm '{URL}' --duration {duration} --json "
-        f"--status-timeout 120 > {folder}/run.json; wait"
+        f"--status-timeout 120 > {folder}/run.json & echo $! > {folder}/run.pid; {watch}wait"
     )
     done = subprocess.run(["unshare", "-n", "sh", "-c", script], capture_output=True, text=True)
     if done.returncode != 0:
@@ -52,6 +76,23 @@ def run_pair(robot: str, duration: float, fifo: bool) -> tuple[dict, dict]:
         json.loads((folder / "run.json").read_text()),
         json.loads((folder / "sim.json").read_text()),
     )
+
+
+def stall_watch(pid_file: str, channel: str, commands: int, seconds: float) -> None:
+    """Inside the pair's namespace: once ``commands`` commands have passed on ``channel``,
+    stop the controller (its process id in ``pid_file``) for ``seconds`` s."""
+    from pydrake.lcm import DrakeLcm
+
+    lcm, seen = DrakeLcm(URL), [0]
+    lcm.Subscribe(channel, lambda _: seen.__setitem__(0, seen[0] + 1))
+    pid = int(Path(pid_file).read_text())
+    while seen[0] < commands:
+        lcm.HandleSubscriptions(100)
+        if not Path(f"/proc/{pid}").exists():
+            return  # the controller has ended first
+    os.kill(pid, signal.SIGSTOP)
+    time.sleep(seconds)
+    os.kill(pid, signal.SIGCONT)
 
 
 def reference_ratio(robot: str) -> float:
@@ -85,6 +126,12 @@ def report(robot: str, duration: float, priority: str, run: dict, sim: dict) -> 
     print(
         f"    compute us median/p99/max: {sim['compute_us_median']:.0f} / "
         f"{sim['compute_us_p99']:.0f} / {sim['compute_us_max']:.0f}"
+    )
+    first = sim.get("command_timeout_first_s")
+    print(
+        f"    command timeouts {sim.get('command_timeouts')}"
+        + ("" if first is None else f" (the first at {first:.3f} s)")
+        + f", tolerance {sim.get('command_timeout_s')} s"
     )
     print(
         f"    compensation ratio {points(sim.get('compensation_ratio'))}, "
@@ -127,14 +174,27 @@ def main() -> int:
     parser.add_argument(
         "--no-reference", action="store_true", help="skip drake-aob simulate's ratio"
     )
+    parser.add_argument(
+        "--stall", type=float, default=0.0, metavar="S", help="stop the controller S s halfway"
+    )
+    parser.add_argument(
+        "--command-timeout", type=float, metavar="S", help="sim-robot's --command-timeout"
+    )
+    parser.add_argument("--stall-watch", nargs=4, help=argparse.SUPPRESS)
     arguments = parser.parse_args()
+    if arguments.stall_watch:
+        pid_file, channel, commands, seconds = arguments.stall_watch
+        stall_watch(pid_file, channel, int(commands), float(seconds))
+        return 0
     print(f"load before: {os.getloadavg()[0]:.2f} (1 min average)")
     rows = []
     for robot in arguments.robot:
         for priority in arguments.priority:
             fifo = priority == "fifo"
             try:
-                run, sim = run_pair(robot, arguments.duration, fifo)
+                run, sim = run_pair(
+                    robot, arguments.duration, fifo, arguments.stall, arguments.command_timeout
+                )
             except RuntimeError as error:
                 print(f"robot {robot}, {priority}: {error}", file=sys.stderr)
                 return 1

@@ -499,16 +499,16 @@ class RobotProcess:
         if self._received is None:
             return
         stale = self.timeout.stale(self._received, start, self.command.stamp, self.wall_clock())
-        arm = self.side.plant.arm
-        arm_context = arm.GetMyMutableContextFromRoot(context)
         if self.holding and commanded and not stale:
             self._held_pose = None  # the fresh command is already in the receiver's input
             self.resumes.append(start)
-        elif not self.holding and stale:
+        if not (stale or self.holding):
+            return
+        arm = self.side.plant.arm
+        arm_context = arm.GetMyMutableContextFromRoot(context)
+        if not self.holding:
             self._held_pose = arm.GetPositions(arm_context)
             self.expiries.append(start)
-        if not self.holding:
-            return
         messages = self.timeout.messages
         if messages == "iiwa":  # braked: at the pose, at rest, whatever the tissue pushes
             arm.SetPositions(arm_context, self._held_pose)
