@@ -171,3 +171,13 @@ def test_sim_robot_without_commands_stops_with_one_line_and_exit_2(run_cli):
     )
     assert code == 2 and out == ""
     assert err.count("\n") == 1 and "IIWA_COMMAND" in err and "memq://" in err
+
+
+@pytest.mark.parametrize("option", ["--command-timeout", "--start-timeout"])
+def test_sim_robot_refuses_a_timeout_out_of_range_before_any_work(run_cli, monkeypatch, option):
+    def started(*_):
+        raise AssertionError("the scenario and the bus were set up before the input was refused")
+
+    monkeypatch.setattr("drake_aob.cli.run.link_setup", started)
+    code, out, err = run_cli("sim-robot", "--robot", "panda", "--lcm", "memq://", option, "0")
+    assert code == 2 and out == "" and err.count("\n") == 1 and f"{option}=0.0" in err

@@ -118,6 +118,8 @@ def run(arguments: argparse.Namespace) -> int:
 
     faults = [parse_link_fault(text) for text in arguments.fault]
     require_positive("--start-timeout", arguments.start_timeout, "s")
+    if arguments.command_timeout is not None:
+        require_positive("--command-timeout", arguments.command_timeout, "s")
     try:
         scenario, driver, lcm, channels = link_setup(arguments)
         from drake_aob.hardware.realtime import build_robot_process, format_report, run_robot
