@@ -109,7 +109,9 @@ def measure(robot: str, cycles: int, profile: cProfile.Profile | None) -> dict[s
     for k in range(1, cycles + 1):
         lcm.HandleSubscriptions(0)
         torque = press - DAMPING * velocities[0]
-        lcm.Publish(channels.command, command_message(driver.messages, positions, torque, k))
+        # Stamped with the wall clock, as run's are: the Panda's stand-in holds on a stale utime.
+        utime = round(time.time() * 1e6)
+        lcm.Publish(channels.command, command_message(driver.messages, positions, torque, utime))
         if profile is not None:
             profile.enable()
         begin = time.thread_time()
