@@ -182,16 +182,19 @@ class ActiveObserverDesign:
         supervisor hands the controller back with. Its first output is then the law's response
         to the force error, as from rest at the start of a run: no wound-up state.
         """
-        plant = self.plant
-        A, _, _ = plant.observable_canonical_form()
-        n = plant.discrete.num_states
-        # The equilibrium of x' = A x at force f: the null space of A with x[0] = f.
-        _, _, vh = np.linalg.svd(A)
-        direction = vh[-1] / vh[-1][0]
+        n = self.plant.discrete.num_states
         estimate = np.zeros(self.num_states)
-        estimate[:n] = force * direction
+        estimate[:n] = force * self.rest_direction
         estimate[n] = -control
         return estimate
+
+    @cached_property  # read at every sample a supervisor keeps the controller off the tissue
+    def rest_direction(self) -> FloatArray:
+        """The plant states at rest per newton of force: the equilibrium of ``x' = A x`` (the
+        null space of the observable canonical form's ``A``) scaled to ``x[0] = 1``."""
+        A, _, _ = self.plant.observable_canonical_form()
+        _, _, vh = np.linalg.svd(A)
+        return vh[-1] / vh[-1][0]
 
     def step_matrices(self) -> tuple[FloatArray, FloatArray]:
         """``[x_hat_a; u]_k = M [x_hat_a; u]_{k-1} + N [y_k; r_k; x_k]``: the sample as the loop
