@@ -8,10 +8,11 @@ the machine does not count) that sets the real-time figures.
 
 A stand-in on the controller's own ``memq://`` bus publishes a status at the contact pose and a
 force reading at the desired force before each cycle (its cost is left out of the figures);
-each cycle is the ``Simulator.AdvanceTo`` that ``run`` makes: the bus polled, the messages
-decoded, the watchdog, the supervisor, the AOB, the operational-space law and the command's
-encoding and publication, with the control sample fused into one system (``--cycle fused``,
-``run``'s default for the AOB) or composed as ``simulate`` composes it. Prints per robot and
+each cycle is what ``run`` makes of it: the bus's messages handed to the subscribers, then the
+``Simulator.AdvanceTo``: the messages decoded, the watchdog, the supervisor, the AOB, the
+operational-space law and the command's encoding and publication, with the control sample
+fused into one system (``--cycle fused``, ``run``'s default for the AOB) or composed as
+``simulate`` composes it. Prints per robot and
 cycle the median, p99 and max of the cycle (us), and of the law's update alone (the same law
 called on the same inputs). ``--profile`` writes a
 cProfile of the cycles of the last robot. ``--breakdown`` prints, per robot, each Python
@@ -138,6 +139,8 @@ def measure(
         if callbacks is not None:
             callbacks.enabled = k > 100  # as the figures: the first 100 cycles left out
         begin = time.thread_time()
+        # As run's loop: the messages handed to the subscribers, then the cycle's step.
+        lcm.HandleSubscriptions(0)
         simulator.AdvanceTo(command_time(k, T))
         times.append(time.thread_time() - begin)
         if profile is not None:

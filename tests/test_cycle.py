@@ -68,9 +68,10 @@ def commands(robot: str, cycle: str, feedforward: bool) -> tuple[np.ndarray, lis
         if not 180 <= k < 200:  # the status dropout: the watchdog finds the link stale
             lcm.Publish(channels.status, iiwa_status_message(pose + sway, stamp, 10 * sway))
         lcm.Publish(channels.force, force_message(force[k], stamp))
+        lcm.HandleSubscriptions(0)  # as run's loop, before the cycle's step
         simulator.AdvanceTo(command_time(k, T))
-        lcm.HandleSubscriptions(0)
         modes.append(int(supervisor_status()[0]))
+    lcm.HandleSubscriptions(0)  # the last command
     torques = np.array([lcmt_iiwa_command.decode(data).joint_torque for data in received])
     return torques, modes
 

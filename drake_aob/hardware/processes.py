@@ -215,8 +215,10 @@ def add_controller_side(
     clock: str = "wall",
     cycle: str = "auto",
 ) -> ControllerSide:
-    """Add the controller side (supervisor always on) to ``builder``; the caller adds one
-    ``LcmInterfaceSystem`` for ``lcm``, first (see :func:`build_lockstep`). With ``approach``
+    """Add the controller side (supervisor always on) to ``builder``. Its subscribers see what
+    ``lcm.HandleSubscriptions`` has handed them: ``run``'s loop calls it before each cycle;
+    where nothing else does (see :func:`build_lockstep`), the caller adds an
+    ``LcmInterfaceSystem`` for ``lcm``, first. With ``approach``
     (a robot) the supervisor makes the first contact at its approach speed; without, the
     controller is in charge from the start, as in ``simulate``. With ``clock="wall"`` the
     Panda's commands are stamped with the wall clock (call

@@ -6,9 +6,12 @@ on a shared machine), as a robot's clock paces its driver. The controller's cycl
 soon as the period's status and force messages are in (it blocks on the bus, not on a timer:
 the robot paces the loop, and a status does not wait up to a period for the next poll), or
 :data:`MISSED_GAP` after the cycle before if they are not. Each cycle advances the process's
-Diagram by one period: its ``LcmInterfaceSystem`` picks up the messages, the control sample
-computes and the command leaves. A cycle that starts more than :data:`MISSED_GAP` after the one
-before is a missed period.
+Diagram by one period: its subscribers take in the messages the wait handed them, the control
+sample computes and the command leaves. The controller's Diagram has no ``LcmInterfaceSystem``:
+the loop handles the bus, and a poll inside the Simulator's step would take in the messages that
+arrive during the cycle as steps of their own (3-6 steps a cycle in a two-process run, against 3
+without). A cycle that starts more than :data:`MISSED_GAP` after the one before is a missed
+period.
 """
 
 from __future__ import annotations
@@ -27,7 +30,6 @@ from pydrake.lcm import DrakeLcm
 from pydrake.manipulation import PandaControlMode
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder
-from pydrake.systems.lcm import LcmInterfaceSystem
 from pydrake.systems.primitives import LogVectorOutput
 
 from drake_aob.design.safety import FAULTS, MODES
@@ -193,7 +195,9 @@ def build_controller_process(
     """The Diagram of ``drake-aob run`` (``cycle``: see
     :func:`~drake_aob.hardware.processes.add_controller_side`)."""
     builder = DiagramBuilder()
-    builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(lcm))
+    # No LcmInterfaceSystem: the loop hands the bus's messages to the subscribers before each
+    # cycle (PacedLoop.wait_for); a poll inside the Simulator's step would take in the
+    # messages that arrive during the cycle as steps of their own.
     side = add_controller_side(
         builder, scenario, driver, lcm, channels, stale_after=stale_after, cycle=cycle
     )
