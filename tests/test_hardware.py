@@ -299,6 +299,7 @@ def test_startup_holds_then_approaches_then_retracts(tmp_path):
     assert report["cycles"] >= 0.5 / scenario.sample_period and not report["interrupted"]
     assert report["compensation_ratio"] is None and report["max_force_N"] == 0.0
     assert report["statuses_answered"] > 0.5 * report["cycles"]
+    assert report["cycle"] == "fused"  # the AOB's control sample in one system
     channels = {channel for _, channel, _ in read_lcm_log(log)}
     assert channels == {"IIWA_STATUS", "IIWA_COMMAND", "FORCE_TORQUE", CONTROLLER_CHANNEL}
     # The controller's own signals, one sample a cycle: off the tissue it reapproaches.
