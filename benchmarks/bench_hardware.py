@@ -70,12 +70,17 @@ def run_pair(
         f"--status-timeout 120 > {folder}/run.json & echo $! > {folder}/run.pid; {watch}wait"
     )
     done = subprocess.run(["unshare", "-n", "sh", "-c", script], capture_output=True, text=True)
-    if done.returncode != 0:
-        raise RuntimeError(f"failed ({done.returncode}): {done.stderr.strip()}")
-    return (
-        json.loads((folder / "run.json").read_text()),
-        json.loads((folder / "sim.json").read_text()),
-    )
+    # The pair runs in the background of the shell, whose `wait` reports success whatever the
+    # processes did: a report missing or unreadable is the failure, shown with their stderr.
+    try:
+        if done.returncode != 0:
+            raise ValueError(f"the namespace's shell exited {done.returncode}")
+        return (
+            json.loads((folder / "run.json").read_text()),
+            json.loads((folder / "sim.json").read_text()),
+        )
+    except ValueError as error:
+        raise RuntimeError(f"the {robot} pair failed ({error}): {done.stderr.strip()}") from None
 
 
 def stall_watch(pid_file: str, channel: str, commands: int, seconds: float) -> None:
