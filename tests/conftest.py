@@ -29,6 +29,30 @@ def run_cli(capsys):
     return run
 
 
+#: The window, s, over which :func:`short_tune_confirmation` has ``drake-aob tune`` confirm its
+#: winner in Drake, with errors measured over its second half.
+TUNE_CONFIRMATION_WINDOW = 6.0
+
+
+@pytest.fixture
+def short_tune_confirmation(monkeypatch):
+    """``drake-aob tune`` confirms its winner in Drake over :data:`TUNE_CONFIRMATION_WINDOW`
+    instead of the experiment's window (20 s of the robot and 20 s of its uncontrolled
+    reference): the search, the confirmation and the scenario written are the command's own,
+    on a shorter run. The scenario written carries that window too."""
+    from drake_aob.cli import tune
+
+    chosen = tune.tuned_scenario
+
+    def shortened(arguments, trial):
+        scenario = chosen(arguments, trial)
+        scenario.duration = TUNE_CONFIRMATION_WINDOW
+        scenario.metrics_start = TUNE_CONFIRMATION_WINDOW / 2
+        return scenario
+
+    monkeypatch.setattr(tune, "tuned_scenario", shortened)
+
+
 @pytest.fixture
 def refuse_work(monkeypatch):
     """Make any simulation or worker pool fail the test: for errors that must come first."""

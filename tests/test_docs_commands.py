@@ -2,9 +2,10 @@
 repository's example files, so that nothing in the checkout is written).
 
 A ``simulate`` or ``compare`` command runs here over a shorter window than it shows (see
-:data:`WINDOW`): what this test guards is that each command, its options and its files still
-work; its figures are the full command's, which the documents print and anyone can rerun, and
-the long runs' behaviour has tests of its own.
+:data:`WINDOW`), and ``tune`` confirms its winner in Drake over a shorter run than the
+experiment's (the ``short_tune_confirmation`` fixture): what this test guards is that each
+command, its options and its files still work; its figures are the full command's, which the
+documents print and anyone can rerun, and the long runs' behaviour has tests of its own.
 """
 
 from __future__ import annotations
@@ -79,8 +80,10 @@ RUNS = command_runs()
 #: The simulated window of a ``simulate`` or ``compare`` command in this test, s, with errors
 #: measured over its second half, where the command runs its default window or one longer than
 #: :data:`SHOWN_WINDOW`; a window it shows up to that (chosen for what happens in it, e.g. a
-#: fault at 6 s) it keeps.
-WINDOW, SHOWN_WINDOW = 6.0, 10.0
+#: fault at 6 s) it keeps. Three seconds run every stage of a command (its Diagram, the
+#: controller's start, its metrics and figures); what a longer run shows, such as a blind rate
+#: estimate locking after 5 s, has its own tests (tests/test_periodic.py).
+WINDOW, SHOWN_WINDOW = 3.0, 10.0
 
 
 def within_window(words: list[str]) -> list[str]:
@@ -103,9 +106,9 @@ def within_window(words: list[str]) -> list[str]:
 
 def test_the_window_is_cut_only_where_it_is_longer():
     assert within_window(["simulate", "heart", "--duration", "25", "--json"]) == [
-        "simulate", "heart", "--json", "--duration", "6", "--metrics-start", "3",
+        "simulate", "heart", "--json", "--duration", "3", "--metrics-start", "1.5",
     ]  # fmt: skip
-    assert within_window(["compare", "heart"])[-4:] == ["--duration", "6", "--metrics-start", "3"]
+    assert within_window(["compare", "heart"])[-4:] == ["--duration", "3", "--metrics-start", "1.5"]
     for shown in (["--duration", "2", "--metrics-start", "1"], ["--duration", "10"]):
         assert within_window(["simulate", "static", *shown]) == ["simulate", "static", *shown]
     assert within_window(["tune", "heart"]) == ["tune", "heart"]
@@ -122,7 +125,9 @@ def test_a_command_that_reads_what_an_earlier_one_wrote_runs_after_it():
 
 
 @pytest.mark.parametrize("lines", [lines for _, lines in RUNS], ids=[name for name, _ in RUNS])
-def test_documented_commands_run_as_written(lines, run_cli, tmp_path, monkeypatch):
+def test_documented_commands_run_as_written(
+    lines, run_cli, tmp_path, monkeypatch, short_tune_confirmation
+):
     (tmp_path / "examples").symlink_to(ROOT / "examples")
     (tmp_path / "docs" / "figures").mkdir(parents=True)
     monkeypatch.chdir(tmp_path)

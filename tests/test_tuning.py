@@ -45,7 +45,9 @@ def test_tighter_constraints_never_score_better():
     assert tight <= loose
 
 
-def test_tune_command_writes_a_scenario_that_simulate_accepts(run_cli, tmp_path):
+def test_tune_command_writes_a_scenario_that_simulate_accepts(
+    run_cli, tmp_path, short_tune_confirmation
+):
     output = tmp_path / "tuned.yaml"
     code, out, _ = run_cli("tune", "breathing", "--controller", "pi", "-o", str(output), "--json")
     report = json.loads(out)
@@ -58,8 +60,9 @@ def test_tune_command_writes_a_scenario_that_simulate_accepts(run_cli, tmp_path)
     )
     metrics = json.loads(out)
     assert code == 0 and metrics["controller"] == "pi"
+    # The scenario written is the one confirmed (its window too): the same run, the same ratio.
     assert metrics["compensation_ratio"] == pytest.approx(
-        report["best"]["compensation_ratio_drake"], abs=0.1
+        report["best"]["compensation_ratio_drake"], rel=1e-9
     )
     code, _, err = run_cli("tune", "breathing", "--controller", "pi", "-o", str(output))
     assert code == 2 and "--overwrite" in err
