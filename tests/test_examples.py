@@ -43,8 +43,6 @@ RUNS: dict[str, tuple[list[str], list[str]]] = {
     "tissue_estimation.py": (["--quick", "--workers", "1"], []),
     "tune_baselines.py": (["--quick"], []),
 }
-#: Further runs of a script in another mode.
-EXTRA_RUNS = {"recorded_heart.py --tune": ["--tune", "--quick", "--plots", "{tmp}"]}
 #: Scripts whose outputs are shipped in examples/data.
 WRITES_SHIPPED_DATA = {
     "make_heart_recording.py",
@@ -81,14 +79,6 @@ def test_example_runs_to_the_end(script, tmp_path):
             assert (tmp_path / name).read_bytes() == (DATA / name).read_bytes(), name
 
 
-@pytest.mark.parametrize("run", sorted(EXTRA_RUNS))
-def test_example_mode_runs_to_the_end(run, tmp_path):
-    script = run.split()[0]
-    result = run_script(script, EXTRA_RUNS[run], tmp_path)
-    assert result.returncode == 0, result.stderr[-3000:]
-    assert result.stdout.strip()
-
-
 def test_plot_scripts_refuse_to_overwrite_without_being_asked(tmp_path):
     (tmp_path / "b.png").write_bytes(b"a user's figure")
     result = run_script("breathing_experiment.py", ["--quick", "--plot", "{tmp}/b.png"], tmp_path)
@@ -96,12 +86,14 @@ def test_plot_scripts_refuse_to_overwrite_without_being_asked(tmp_path):
     assert (tmp_path / "b.png").read_bytes() == b"a user's figure"
 
 
-def test_the_design_search_reports_its_progress_before_its_results(tmp_path):
-    """``--tune``'s search is the long stage (minutes): a line as it starts, one per tenth."""
+def test_the_design_search_runs_and_reports_its_progress_before_its_results(tmp_path):
+    """``recorded_heart.py --tune`` (the script's other mode) runs to the end and draws its
+    figure; its search is the long stage (minutes): a line as it starts, one per tenth."""
     import re
 
-    result = run_script("recorded_heart.py", ["--tune", "--quick"], tmp_path)
+    result = run_script("recorded_heart.py", ["--tune", "--quick", "--plots", "{tmp}"], tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]
+    assert (tmp_path / "pareto_recorded_heart.png").stat().st_size > 0
     lines = result.stdout.splitlines()
     total = int(re.match(r"design search: (\d+) designs on 1 test beds", lines[0]).group(1))
     progress = [line for line in lines if re.fullmatch(r"  \d+/\d+ designs, \d+ s", line)]
