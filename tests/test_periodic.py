@@ -233,8 +233,10 @@ def test_heart_rate_step_is_recovered_within_three_seconds_inside_the_safety_ban
 
 def test_respiratory_heart_rate_variability_is_compensated_with_the_ecg():
     # 4 % sinus arrhythmia at the breathing rate: the ECG's RSA model follows it between beats.
+    # Judged over 8 s (ten beats, more than a breath) once the model has its ten beats: 99.1 %
+    # there, 78.6 % with the RSA model taken out (the one-beat-late 1/RR).
     scenario = periodic_heart("known", heart_rate_variability=0.04)
-    scenario.metrics_start, scenario.duration = 10.0, 20.0
+    scenario.metrics_start, scenario.duration = 8.0, 16.0
     metrics = compute_metrics(simulate(scenario), simulate(uncontrolled(scenario)))
     assert metrics["compensation_ratio"] >= 0.95
 
@@ -243,7 +245,8 @@ def test_recorded_motion_runs_through_the_periodic_aob():
     scenario = periodic_heart(
         "estimated", kind="recorded", file="examples/data/heart_motion_synthetic.csv"
     )
-    scenario.metrics_start, scenario.duration = 10.0, 16.0
+    # Judged over 6 s after the blind estimate has locked (at 5 s).
+    scenario.metrics_start, scenario.duration = 6.0, 12.0
     run = simulate(scenario)
     metrics = compute_metrics(run, simulate(uncontrolled(scenario)))
     assert 0.5 < metrics["compensation_ratio"] < 1.0
