@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import pytest
 from hypothesis import settings
 
@@ -29,25 +31,33 @@ def run_cli(capsys):
     return run
 
 
-#: The window, s, over which :func:`short_tune_confirmation` has ``drake-aob tune`` confirm its
-#: winner in Drake, with errors measured over its second half.
-TUNE_CONFIRMATION_WINDOW = 6.0
+#: The window, s, of the tuning procedure's runs in the tests (:func:`short_tuning_runs`), with
+#: errors measured over its second half.
+TUNING_WINDOW = 6.0
 
 
 @pytest.fixture
-def short_tune_confirmation(monkeypatch):
-    """``drake-aob tune`` confirms its winner in Drake over :data:`TUNE_CONFIRMATION_WINDOW`
-    instead of the experiment's window (20 s of the robot and 20 s of its uncontrolled
-    reference): the search, the confirmation and the scenario written are the command's own,
-    on a shorter run. The scenario written carries that window too."""
+def short_tuning_runs(monkeypatch):
+    """The tuning procedure's runs over :data:`TUNING_WINDOW` instead of 20 s: the design-time
+    simulation of each feasible design and ``drake-aob tune``'s Drake confirmation of the winner
+    (and its uncontrolled reference). The grid, the margins, the ranking, the confirmation and
+    the scenario written are the procedure's own, on shorter runs; the scenario written carries
+    that window too."""
     from drake_aob.cli import tune
+    from drake_aob.studies import tuning
 
+    monkeypatch.setattr(
+        tuning,
+        "try_candidate",
+        functools.partial(
+            tuning.try_candidate, duration=TUNING_WINDOW, metrics_start=TUNING_WINDOW / 2
+        ),
+    )
     chosen = tune.tuned_scenario
 
     def shortened(arguments, trial):
         scenario = chosen(arguments, trial)
-        scenario.duration = TUNE_CONFIRMATION_WINDOW
-        scenario.metrics_start = TUNE_CONFIRMATION_WINDOW / 2
+        scenario.duration, scenario.metrics_start = TUNING_WINDOW, TUNING_WINDOW / 2
         return scenario
 
     monkeypatch.setattr(tune, "tuned_scenario", shortened)

@@ -2,8 +2,8 @@
 repository's example files, so that nothing in the checkout is written).
 
 A ``simulate`` or ``compare`` command runs here over a shorter window than it shows (see
-:data:`WINDOW`), and ``tune`` confirms its winner in Drake over a shorter run than the
-experiment's (the ``short_tune_confirmation`` fixture): what this test guards is that each
+:data:`WINDOW`), and ``tune`` runs its designs and confirms its winner over shorter runs
+than it documents (the ``short_tuning_runs`` fixture): what this test guards is that each
 command, its options and its files still work; its figures are the full command's, which the
 documents print and anyone can rerun, and the long runs' behaviour has tests of its own.
 """
@@ -126,7 +126,7 @@ def test_a_command_that_reads_what_an_earlier_one_wrote_runs_after_it():
 
 @pytest.mark.parametrize("lines", [lines for _, lines in RUNS], ids=[name for name, _ in RUNS])
 def test_documented_commands_run_as_written(
-    lines, run_cli, tmp_path, monkeypatch, short_tune_confirmation
+    lines, run_cli, tmp_path, monkeypatch, short_tuning_runs
 ):
     (tmp_path / "examples").symlink_to(ROOT / "examples")
     (tmp_path / "docs" / "figures").mkdir(parents=True)

@@ -21,7 +21,7 @@ def test_every_family_has_its_grid_and_the_command_line_knows_them():
 
 
 @pytest.mark.parametrize("constraints", [Constraints(), Constraints(40.0, 3.0, (("beta", 1.5),))])
-def test_the_tuner_honours_its_margin_constraints(constraints):
+def test_the_tuner_honours_its_margin_constraints(constraints, short_tuning_runs):
     trials = tune("pi", BREATHING, constraints)
     feasible = [trial for trial in trials if trial.feasible]
     assert feasible and len(feasible) < len(trials)
@@ -39,14 +39,14 @@ def test_the_tuner_honours_its_margin_constraints(constraints):
     assert scores == sorted(scores, reverse=True) and trials[0].feasible
 
 
-def test_tighter_constraints_never_score_better():
+def test_tighter_constraints_never_score_better(short_tuning_runs):
     loose = tune("impedance", BREATHING, Constraints(20.0, 1.5))[0].score
     tight = tune("impedance", BREATHING, Constraints(50.0, 3.0))[0].score
     assert tight <= loose
 
 
 def test_tune_command_writes_a_scenario_that_simulate_accepts(
-    run_cli, tmp_path, short_tune_confirmation
+    run_cli, tmp_path, short_tuning_runs
 ):
     output = tmp_path / "tuned.yaml"
     code, out, _ = run_cli("tune", "breathing", "--controller", "pi", "-o", str(output), "--json")
