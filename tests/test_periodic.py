@@ -218,8 +218,9 @@ def test_compensation_targets_on_synthetic_heart_motion(rates, metrics_start, ta
 @pytest.mark.parametrize("rates", ["known", "estimated"])
 @pytest.mark.parametrize("new_rate", [1.44, 0.96])
 def test_heart_rate_step_is_recovered_within_three_seconds_inside_the_safety_band(rates, new_rate):
-    # Blind, the step comes once the estimate has locked; the ECG knows the rate from the start.
-    step = 12.0 if rates == "estimated" else 6.0
+    # Blind, the step comes once the estimate has locked (the heart at 5 s, the breath within
+    # 2 % by 10 s); the ECG knows the rate from the start.
+    step = 10.0 if rates == "estimated" else 6.0
     scenario = periodic_heart(rates, heart_rate_steps=[[step, new_rate]])
     scenario.duration = step + 5.0
     run = simulate(scenario)
