@@ -69,9 +69,10 @@ class ControllerCycle(LeafSystem):
                    compensation), tool_tip_state [p_WoEo_W; v_WEo_W] (m, m/s, at the sample),
                    link_status (the watchdog's), supervisor_status [mode; last fault],
                    control u (m/s^2, the AOB's), active_state (m/s^2, the AOB's H_d d_hat)
-    State:         discrete groups, updated every ``sample_period``: the watchdog's, the
-                   supervisor's, the AOB's, the feed-forward's (empty without), the law's held
-                   state, the tool tip, the command torque
+    State:         three discrete groups, updated every ``sample_period``: the systems'
+                   states side by side (the watchdog's, the supervisor's, the AOB's, the
+                   feed-forward's (none without), the law's held state; :meth:`state_of`),
+                   the tool tip, the command torque
 
     Args:
         half: the controller half whose systems' steps the cycle runs (see
@@ -185,12 +186,18 @@ class ControllerCycle(LeafSystem):
         law = self._slices["law"]
         state[law] = self.law.initial_state(arm_state, 0.0)
         work.SetFromVector(state)
-        axis, _ = self._command(*(state[self._slices[name]] for name in COMMAND_PARTS))
-        torque, _ = self.law.held_torque(state[law], axis)
-        self.law.kinematic_terms(arm_state)  # loads the state for the gravity
+        self.law.kinematic_terms(arm_state)  # loads the arm state for the gravity
         context.get_mutable_discrete_state(self._command_group).SetFromVector(
-            np.asarray(torque) + self.law.gravity()
+            self._command_torque(state)
         )
+
+    def _command_torque(self, state: np.ndarray) -> np.ndarray:
+        """The command of the systems' ``state`` (N m): the law's held torque for the
+        supervisor's command, with the driver's gravity compensation taken out (at the arm
+        state the law's kinematics last loaded)."""
+        axis, _ = self._command(*(state[self._slices[name]] for name in COMMAND_PARTS))
+        torque, _ = self.law.held_torque(state[self._slices["law"]], axis)
+        return np.asarray(torque) + self.law.gravity()
 
     def _update(self, context: Context, discrete_state) -> None:
         now = context.get_time()
@@ -241,15 +248,13 @@ class ControllerCycle(LeafSystem):
         new[slices["watchdog"]] = self.watchdog.advance(
             watchdog_state, now, self._status_time.Eval(context)[0], reading.GetAtIndex(1)
         )
-        # The command that leaves after this sample's updates.
-        axis, _ = self._command(*(new[slices[name]] for name in COMMAND_PARTS))
-        torque, _ = law.held_torque(new[slices["law"]], axis)
         discrete_state.get_mutable_vector(self._work).SetFromVector(new)
         discrete_state.get_mutable_vector(self._tool_tip).SetFromVector(
             np.concatenate([p_WoEo_W, v_WEo_W])
         )
+        # The command that leaves after this sample's updates.
         discrete_state.get_mutable_vector(self._command_group).SetFromVector(
-            np.asarray(torque) + law.gravity()
+            self._command_torque(new)
         )
 
 
