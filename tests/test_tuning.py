@@ -39,6 +39,20 @@ def test_the_tuner_honours_its_margin_constraints(constraints, short_tuning_runs
     assert scores == sorted(scores, reverse=True) and trials[0].feasible
 
 
+def test_the_gain_margin_bound_excludes_the_designs_below_it(short_tuning_runs):
+    # No phase margin required: a gain-margin bound at the median of the grid's own margins
+    # excludes exactly the designs below it (a tuner that ignored it would keep them).
+    free = tune("pi", BREATHING, Constraints(0.0, 0.0))
+    gains = sorted(trial.margins["beta x1"][1] for trial in free if trial.feasible)
+    bound = gains[len(gains) // 2]
+    trials = tune("pi", BREATHING, Constraints(0.0, bound))
+    before = {trial.candidate: trial.feasible for trial in free}
+    excluded = [trial for trial in trials if before[trial.candidate] and not trial.feasible]
+    assert excluded and all(trial.margins["beta x1"][1] < bound for trial in excluded)
+    assert all(trial.margins["beta x1"][1] >= bound for trial in trials if trial.feasible)
+    assert trials[0].feasible
+
+
 def test_tighter_constraints_never_score_better(short_tuning_runs):
     loose = tune("impedance", BREATHING, Constraints(20.0, 1.5))[0].score
     tight = tune("impedance", BREATHING, Constraints(50.0, 3.0))[0].score
