@@ -30,7 +30,6 @@ from pydrake.systems.framework import BasicVector, Context, Diagram, LeafSystem
 from drake_aob.design.motion_feedforward import FEEDFORWARD, FeedforwardController
 from drake_aob.design.safety import (
     ENGAGED,
-    FAULT,
     HOLD,
     MODE,
     PENETRATION_RATE,
@@ -41,6 +40,7 @@ from drake_aob.errors import InvalidParameterError
 from drake_aob.hardware.messages import READING_SIZE
 from drake_aob.hardware.watchdog import LinkWatchdog
 from drake_aob.scenarios.builder import ControllerHalf
+from drake_aob.systems.safety_supervisor import SafetySupervisor
 
 #: The controller half's systems the cycle runs (by :class:`ControllerHalf` key).
 FUSED_SYSTEMS = frozenset({"osc", "controller", "aob", "supervisor", "feedforward"})
@@ -115,7 +115,7 @@ class ControllerCycle(LeafSystem):
         self._shutdown = self.DeclareVectorInputPort("shutdown", 1)
         self._desired_force = self.DeclareVectorInputPort("desired_force", 1)
         parts = {
-            "watchdog": watchdog.CreateDefaultContext().get_discrete_state_vector().CopyToVector(),
+            "watchdog": _initial_state(watchdog),
             "supervisor": _initial_state(self.supervisor),
             "aob": _initial_state(self.aob),
             "feedforward": (
@@ -165,18 +165,20 @@ class ControllerCycle(LeafSystem):
 
     def supervisor_status(self, context: Context) -> list[float]:
         """The supervisor's ``status`` [mode; last fault] in this system's ``context``."""
-        state = self.state_of(context, "supervisor")
-        return [float(state[MODE]), float(state[FAULT])]
+        return SafetySupervisor.status_of(self.state_of(context, "supervisor"))
 
-    def _command(self, supervisor_state, aob_state, feedforward_state) -> tuple[float, float]:
-        """``(axis command, feed-forward)``: what the supervisor passes to the law for the
-        controller's command (the AOB's control plus the feed-forward), m/s^2."""
+    def _command(
+        self, supervisor_state, aob_state, feedforward_state
+    ) -> tuple[float, float, float]:
+        """``(axis command, controller's command, feed-forward)`` (m/s^2): the controller's
+        command is the AOB's control plus the feed-forward, the axis command what the
+        supervisor passes to the law for it."""
         feedforward = 0.0 if self._feedforward is None else float(feedforward_state[FEEDFORWARD])
         command = float(self.aob.control(aob_state)) + feedforward
         mode = int(supervisor_state[MODE])
         limits, kv = self.supervisor.limits, self.supervisor.velocity_gain
         rate = float(supervisor_state[PENETRATION_RATE])
-        return axis_command(limits, mode, command, rate, kv), feedforward
+        return axis_command(limits, mode, command, rate, kv), command, feedforward
 
     def set_initial_conditions(self, context: Context, arm_state: np.ndarray) -> None:
         """Start the law at ``arm_state``, off the tissue (no force), and the command at the
@@ -185,8 +187,8 @@ class ControllerCycle(LeafSystem):
         state = work.get_value().copy()
         law = self._slices["law"]
         state[law] = self.law.initial_state(arm_state, 0.0)
+        # initial_state computed the law at arm_state: its kinematics hold it for the gravity.
         work.SetFromVector(state)
-        self.law.kinematic_terms(arm_state)  # loads the arm state for the gravity
         context.get_mutable_discrete_state(self._command_group).SetFromVector(
             self._command_torque(state)
         )
@@ -195,7 +197,7 @@ class ControllerCycle(LeafSystem):
         """The command of the systems' ``state`` (N m): the law's held torque for the
         supervisor's command, with the driver's gravity compensation taken out (at the arm
         state the law's kinematics last loaded)."""
-        axis, _ = self._command(*(state[self._slices[name]] for name in COMMAND_PARTS))
+        axis, _, _ = self._command(*(state[self._slices[name]] for name in COMMAND_PARTS))
         torque, _ = self.law.held_torque(state[self._slices["law"]], axis)
         return np.asarray(torque) + self.law.gravity()
 
@@ -216,7 +218,7 @@ class ControllerCycle(LeafSystem):
         law = self.law
         terms = law.kinematic_terms(arm_state)
         p_WoEo_W, v_WEo_W = law.tool_tip_state(terms, arm_state)
-        axis, feedforward = self._command(supervisor_state, aob_state, feedforward_state)
+        axis, command, feedforward = self._command(supervisor_state, aob_state, feedforward_state)
         supervisor = self.supervisor
         new_supervisor, safe, _ = supervise(
             supervisor.limits,
@@ -224,7 +226,7 @@ class ControllerCycle(LeafSystem):
             now,
             measured,
             self.aob.force_prediction(aob_state),
-            float(self.aob.control(aob_state)) + feedforward,
+            command,
             -v_WEo_W[2],
             supervisor.velocity_gain,
             supervisor.sample_period,

@@ -131,8 +131,12 @@ class SafetySupervisor(LeafSystem):
         """The ``status`` output's value [mode; last fault] in this system's ``context``, read
         from the state without evaluating the port (which runs a Python callback each new
         sample)."""
-        state = context.get_discrete_state_vector()
-        return [state.GetAtIndex(MODE), state.GetAtIndex(FAULT)]
+        return self.status_of(context.get_discrete_state_vector().get_value())
+
+    @staticmethod
+    def status_of(state) -> list[float]:
+        """The ``status`` [mode; last fault] of a supervisor ``state``."""
+        return [float(state[MODE]), float(state[FAULT])]
 
     def _calc_status(self, context, output):
         output.SetFromVector(self.status(context))
