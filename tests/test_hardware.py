@@ -590,6 +590,49 @@ def test_two_processes_over_udp_multicast_in_a_private_namespace(tmp_path):
     assert robot["compensation_ratio"] is None and robot["max_force_N"] >= 0.0
 
 
+#: Inside a private namespace: a receiver subscribes as ``run`` does, another process publishes
+#: one period's messages back to back while the receiver is busy, then the receiver handles
+#: the bus once and prints the channels its handler saw.
+PERIOD_BURST = """
+import subprocess, sys, time
+from pydrake.lcm import DrakeLcm
+from drake_aob.hardware.processes import Channels
+from drake_aob.hardware.realtime import subscribe_link
+url = sys.argv[1]
+lcm, seen = DrakeLcm(url), []
+channels = Channels("STATUS", "COMMAND", "FORCE")
+subscribe_link(lcm, channels, lambda channel, _: seen.append(channel), command=True)
+publish = "from pydrake.lcm import DrakeLcm; lcm = DrakeLcm(%r); " % url
+publish += "[lcm.Publish(c, bytes(64)) for c in ('STATUS', 'FORCE', 'COMMAND')]"
+subprocess.run([sys.executable, "-c", publish], check=True)
+time.sleep(0.2)  # busy: the messages are in before the next handle
+lcm.HandleSubscriptions(0)
+print(" ".join(sorted(seen)))
+"""
+
+
+@pytest.mark.skipif(namespace_available() is not None, reason=str(namespace_available()))
+def test_a_period_s_status_and_force_over_udp_both_reach_the_controller(tmp_path):
+    # On UDP a DrakeLcm subscription keeps one message between two handles: one subscription
+    # for all channels saw the status and lost the force sent with it (and the controller,
+    # waiting for the force, ran every second period). memq:// keeps every message, so this
+    # runs over UDP multicast in a namespace with only loopback.
+    url = "udpm://239.255.76.67:7667?ttl=0"
+    (tmp_path / "burst.py").write_text(PERIOD_BURST)
+    script = (
+        "ip link set lo up && ip route add 224.0.0.0/4 dev lo && "
+        f"{sys.executable} {tmp_path}/burst.py '{url}'"
+    )
+    done = subprocess.run(
+        ["unshare", "-n", "sh", "-c", script],
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["COMMAND", "FORCE", "STATUS"]
+
+
 def _catches(status: Path, number: int) -> bool:
     for line in status.read_text().splitlines():
         if line.startswith("SigCgt:"):

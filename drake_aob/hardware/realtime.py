@@ -260,6 +260,23 @@ def hold_command(driver: RobotDriver, status: Status) -> bytes:
     return command.encode()
 
 
+def subscribe_link(
+    lcm: DrakeLcm, channels: Channels, handler: Callable[[str, bytes], None], *, command: bool
+) -> None:
+    """Hand ``handler(channel, data)`` the status and force messages on ``lcm`` (and the
+    commands, ``command``: for the log), one subscription a channel.
+
+    A subscription of a ``DrakeLcm`` on UDP keeps one message between two
+    ``HandleSubscriptions`` calls and drops the ones after it (LCM's queue capacity, which
+    Drake sets to 1 and pydrake cannot raise; ``memq://`` keeps them all). One subscription
+    for all channels therefore kept each period's status and dropped the force reading that
+    left with it: the controller waited a second period for a force and ran every 2 ms, its
+    10 s of control taking 21 s of the robot's.
+    """
+    for channel in (channels.status, channels.force) + ((channels.command,) if command else ()):
+        lcm.Subscribe(channel, lambda data, channel=channel: handler(channel, data))
+
+
 def run_controller(
     process: ControllerProcess,
     duration: float,
@@ -292,7 +309,7 @@ def run_controller(
         if writer is not None:
             writer.write(channel, data)
 
-    lcm.SubscribeAllChannels(keep)
+    subscribe_link(lcm, channels, keep, command=writer is not None)
     try:
         kind = f"lcmt_{driver.messages}_status"
         _wait_for(lcm, channels.status, kind, status_timeout, latest)
