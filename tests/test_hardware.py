@@ -8,6 +8,7 @@ two-process test's, which runs inside ``unshare -n`` with only loopback.
 
 from __future__ import annotations
 
+import gc
 import json
 import math
 import os
@@ -260,6 +261,7 @@ class ReflectingRobot:
     def __init__(self, lcm: DrakeLcm, positions: np.ndarray):
         self.lcm, self.positions = lcm, positions
         self.commands: list[tuple[float, lcmt_iiwa_command]] = []
+        self.frozen: list[int] = []  # objects in the collector's frozen generation, by command
         self.first_status = time.perf_counter()
         lcm.Subscribe("IIWA_COMMAND", self._answer)
         self.publish()
@@ -273,6 +275,7 @@ class ReflectingRobot:
 
     def _answer(self, data: bytes):
         self.commands.append((time.perf_counter(), lcmt_iiwa_command.decode(data)))
+        self.frozen.append(gc.get_freeze_count())
         self.publish()
 
 
@@ -307,6 +310,10 @@ def test_startup_holds_then_approaches_then_retracts(tmp_path):
     assert trace["measured_force"].size == report["cycles"]
     assert MODES[int(trace["supervisor_mode"][0])] == "reapproach"
     assert np.all(trace["desired_force"] == scenario.controller.desired_force)
+    # The heap frozen from the first command to the last (no full collection scans pydrake's
+    # objects in the loop), then thawed; the collections that ran are timed.
+    assert min(robot.frozen) > 10_000 and gc.get_freeze_count() == 0
+    assert report["gc_collections"] > 0 and report["gc_pause_ms_max"] > 0.0
 
 
 def test_run_without_status_is_one_line_and_exit_2(run_cli):

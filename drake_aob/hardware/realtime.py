@@ -16,10 +16,12 @@ period.
 
 from __future__ import annotations
 
+import gc
 import math
 import time
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -171,6 +173,38 @@ class PacedLoop:
         self.report.cycles += 1
 
 
+@contextmanager
+def frozen_heap(report: TimingReport) -> Iterator[None]:
+    """Freeze the heap for a real-time loop, and time the collections that still run
+    (``report.extra``: ``gc_collections``, ``gc_pause_ms_max``).
+
+    Python's cyclic collector scans every tracked object in a full (generation 2) collection:
+    with pydrake, numpy and scipy loaded, 95 ms in a 5 s run of ``run`` here, longer than the
+    iiwa driver's 50 ms command timeout. ``gc.freeze()`` moves the objects that exist before
+    the loop to a generation no collection scans; what the loop itself leaves is collected
+    as before, in a fraction of a millisecond. (No ``gc.collect()`` first: it would take as
+    long as the pause it avoids, at the start; what garbage the start-up left stays frozen.)
+    """
+    pauses: list[float] = []
+    began = [0.0]
+
+    def timed(phase: str, _: dict) -> None:
+        if phase == "start":
+            began[0] = time.perf_counter()
+        else:
+            pauses.append(time.perf_counter() - began[0])
+
+    gc.freeze()
+    gc.callbacks.append(timed)
+    try:
+        yield
+    finally:
+        gc.callbacks.remove(timed)
+        gc.unfreeze()
+        report.extra["gc_collections"] = len(pauses)
+        report.extra["gc_pause_ms_max"] = 1e3 * max(pauses, default=0.0)
+
+
 @dataclass
 class ControllerProcess:
     """The Diagram of ``drake-aob run`` and what it runs on."""
@@ -311,27 +345,30 @@ def run_controller(
 
     subscribe_link(lcm, channels, keep, command=writer is not None)
     try:
-        kind = f"lcmt_{driver.messages}_status"
-        _wait_for(lcm, channels.status, kind, status_timeout, latest)
-        _wait_for(lcm, channels.force, "lcmt_force_torque", status_timeout, latest)
-        n = side.arm_model.num_positions()
-        status = decode_status(driver, latest[channels.status])
-        if len(status.positions) != n:
-            raise LinkTimeoutError(
-                f"the status on {channels.status} has {len(status.positions)} joints, the arm {n}"
-            )
-        loop = PacedLoop(T, TimingReport())
-        while loop.count * T < hold_time:
-            loop.wait()
-            lcm.HandleSubscriptions(0)
+        with frozen_heap(report):
+            kind = f"lcmt_{driver.messages}_status"
+            _wait_for(lcm, channels.status, kind, status_timeout, latest)
+            _wait_for(lcm, channels.force, "lcmt_force_torque", status_timeout, latest)
+            n = side.arm_model.num_positions()
             status = decode_status(driver, latest[channels.status])
-            lcm.Publish(channels.command, hold_command(driver, status))
-        report.extra["interrupted"] = _control(
-            process, duration, retract_time, report, status, arrivals, writer
-        )
-        lcm.Publish(
-            channels.command, hold_command(driver, decode_status(driver, latest[channels.status]))
-        )
+            if len(status.positions) != n:
+                raise LinkTimeoutError(
+                    f"the status on {channels.status} has {len(status.positions)} joints, "
+                    f"the arm {n}"
+                )
+            loop = PacedLoop(T, TimingReport())
+            while loop.count * T < hold_time:
+                loop.wait()
+                lcm.HandleSubscriptions(0)
+                status = decode_status(driver, latest[channels.status])
+                lcm.Publish(channels.command, hold_command(driver, status))
+            report.extra["interrupted"] = _control(
+                process, duration, retract_time, report, status, arrivals, writer
+            )
+            lcm.Publish(
+                channels.command,
+                hold_command(driver, decode_status(driver, latest[channels.status])),
+            )
     finally:
         if writer is not None:
             writer.close()
@@ -649,36 +686,37 @@ def run_robot(
     side.set_initial_conditions(context)
     simulator.Initialize()
     report = TimingReport()
-    loop = PacedLoop(T, report)
-    commanded = [False]
-    last_stamp, last_new, first_command = 0.0, None, None
-    k = 0
-    try:
-        while duration is None or k * T < duration:
-            loop.wait()
-            k += 1
-            now = k * T
+    with frozen_heap(report):
+        loop = PacedLoop(T, report)
+        commanded = [False]
+        last_stamp, last_new, first_command = 0.0, None, None
+        k = 0
+        try:
+            while duration is None or k * T < duration:
+                loop.wait()
+                k += 1
+                now = k * T
 
-            def step(now=now):
-                commanded[0] = process.step(now)
+                def step(now=now):
+                    commanded[0] = process.step(now)
 
-            loop.timed(step)
-            stamp = process.command.stamp
-            if commanded[0] and stamp > last_stamp:
-                report.latency.append(time.time() - stamp)
-                last_stamp, last_new = stamp, now
-                first_command = now if first_command is None else first_command
-            if last_new is not None and now - last_new > idle_exit:
-                break
-            if first_command is None and start_timeout is not None and now > start_timeout:
-                raise LinkTimeoutError(
-                    f"no command on channel {process.channels.command} at "
-                    f"{process.command.lcm_url} within {start_timeout:g} s of the start (is "
-                    "drake-aob run running?)"
-                )
-    except KeyboardInterrupt as error:
-        report.extra["interrupted"] = True
-        report.interrupted_by = signal_of(error)
+                loop.timed(step)
+                stamp = process.command.stamp
+                if commanded[0] and stamp > last_stamp:
+                    report.latency.append(time.time() - stamp)
+                    last_stamp, last_new = stamp, now
+                    first_command = now if first_command is None else first_command
+                if last_new is not None and now - last_new > idle_exit:
+                    break
+                if first_command is None and start_timeout is not None and now > start_timeout:
+                    raise LinkTimeoutError(
+                        f"no command on channel {process.channels.command} at "
+                        f"{process.command.lcm_url} within {start_timeout:g} s of the start (is "
+                        "drake-aob run running?)"
+                    )
+        except KeyboardInterrupt as error:
+            report.extra["interrupted"] = True
+            report.interrupted_by = signal_of(error)
     report.extra.setdefault("interrupted", False)
     report.extra["messages_dropped"] = process.link.dropped
     report.extra["first_command_s"] = first_command
