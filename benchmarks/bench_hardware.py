@@ -10,8 +10,7 @@ multicast needs the route), exactly as a user types it: ``drake-aob sim-robot --
 URL --json &`` then ``drake-aob run --robot R --lcm URL --duration S --json`` (``fifo``: both
 under ``chrt -f 50``, SCHED_FIFO, where that is permitted). Prints, per robot and priority, the
 controller's timing report (cycles, missed periods above 2 ms and their share, compute time per
-cycle, status-to-command latency, the share of the stand-in's statuses it answered: 100 %
-when it keeps up with the robot's clock), the stand-in's (its missed periods and compute time per
+cycle, status-to-command latency), the stand-in's (its missed periods and compute time per
 cycle) and the compensation ratio the stand-in measured, then a table with the compensation
 ratio of ``drake-aob simulate breathing --arm R`` (run once per robot, unless
 ``--no-reference``) and the gap in points (the issue's goal: within 3). The load average
@@ -114,16 +113,6 @@ def points(ratio: float | None) -> str:
     return "-" if ratio is None else f"{100 * ratio:.1f} %"
 
 
-def answered_share(run: dict, sim: dict, period: float = 1e-3) -> float | None:
-    """The share of the stand-in's statuses, from the controller's first command to its last
-    (a period each), that a command answered: under 1 where the controller skips statuses
-    (it keeps up with the robot's clock only at 1)."""
-    first, last = sim.get("first_command_s"), sim.get("last_command_s")
-    if first is None or last is None:
-        return None
-    return run["statuses_answered"] / (round((last - first) / period) + 1)
-
-
 def report(robot: str, duration: float, priority: str, run: dict, sim: dict) -> None:
     share = 100.0 * run["missed_periods"] / max(1, run["cycles"])
     print(f"robot {robot}, {duration:g} s, {priority}")
@@ -137,9 +126,8 @@ def report(robot: str, duration: float, priority: str, run: dict, sim: dict) -> 
         f"{run['latency_ms_p99']:.2f} / {run['latency_ms_max']:.2f}"
     )
     print(
-        f"    statuses answered {run['statuses_answered']} "
-        f"({points(answered_share(run, sim))} of the stand-in's while it commanded), "
-        f"stale events {run['stale_events']}"
+        f"    statuses answered {run['statuses_answered']}, stale events {run['stale_events']}, "
+        f"longest collector pause {run.get('gc_pause_ms_max')} ms"
     )
     sim_share = 100.0 * sim["missed_periods"] / max(1, sim["cycles"])
     print(f"  stand-in: {sim['cycles']} cycles, {sim['missed_periods']} missed ({sim_share:.2f} %)")
@@ -147,6 +135,7 @@ def report(robot: str, duration: float, priority: str, run: dict, sim: dict) -> 
         f"    compute us median/p99/max: {sim['compute_us_median']:.0f} / "
         f"{sim['compute_us_p99']:.0f} / {sim['compute_us_max']:.0f}"
     )
+    print(f"    longest collector pause {sim.get('gc_pause_ms_max')} ms")
     first = sim.get("command_timeout_first_s")
     print(
         f"    command timeouts {sim.get('command_timeouts')}"
@@ -164,17 +153,16 @@ def table(rows: list[tuple], references: dict[str, float | None]) -> None:
     """The done-when as a markdown table."""
     print()
     print(
-        "| robot | priority | missed (run) | answered | compute p99 us | latency median ms "
+        "| robot | priority | missed (run) | compute p99 us | latency median ms "
         "| missed (sim-robot) | sim-robot us median/p99 | compensation | simulate | gap |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for robot, priority, run, sim in rows:
         ours, theirs = sim.get("compensation_ratio"), references.get(robot)
         gap = "-" if ours is None or theirs is None else f"{100 * (ours - theirs):+.1f} pt"
         print(
             f"| {robot} | {priority} | {100 * run['missed_periods'] / max(1, run['cycles']):.2f} % "
-            f"| {points(answered_share(run, sim))} | {run['compute_us_p99']:.0f} "
-            f"| {run['latency_ms_median']:.2f} "
+            f"| {run['compute_us_p99']:.0f} | {run['latency_ms_median']:.2f} "
             f"| {100 * sim['missed_periods'] / max(1, sim['cycles']):.2f} % "
             f"| {sim['compute_us_median']:.0f} / {sim['compute_us_p99']:.0f} "
             f"| {points(ours)} | {points(theirs)} | {gap} |"

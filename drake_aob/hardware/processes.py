@@ -407,7 +407,10 @@ def _add_command_sender(
 
 class CommandInput:
     """Feeds the stand-in Diagram's ``command`` input port the newest command that arrived on
-    ``lcm``, decoded by Drake's C++ serializer into the port's fixed value.
+    ``lcm``, decoded by Drake's C++ serializer into the port's fixed value. (Over UDP a
+    subscription keeps one message between two handles: of two commands that arrive within
+    one period, the first is applied; see
+    :func:`~drake_aob.hardware.realtime.subscribe_link`.)
 
     Why not an ``LcmSubscriberSystem``: the update it makes when a message arrives happens at
     the start of the Simulator's step, as an event of its own, which costs an integrator step
