@@ -76,7 +76,10 @@ def margins_table() -> dict:
 
 def heart_runs(plots: Path | None, quick: bool) -> None:
     print("\nDrake, synthetic heart motion (20 s with errors after 5 s, or 30 s after 10 s):")
-    for rates, metrics_start in (("known", 5.0), ("known", 10.0), ("estimated", 10.0)):
+    cases = (("known", 5.0), ("known", 10.0), ("estimated", 10.0))
+    if quick:  # the two windows of the known rates are one 1 s run: run it once
+        cases = cases[1:]
+    for rates, metrics_start in cases:
         scenario = preset("heart")
         scenario.controller.kind = "aob_periodic"
         scenario.controller.periodic.rates = rates
