@@ -184,6 +184,7 @@ def frozen_heap(report: TimingReport) -> Iterator[None]:
     the loop to a generation no collection scans; what the loop itself leaves is collected
     as before, in a fraction of a millisecond. (No ``gc.collect()`` first: it would take as
     long as the pause it avoids, at the start; what garbage the start-up left stays frozen.)
+    The heap is thawed after the loop unless it was frozen before (by the caller's program).
     """
     pauses: list[float] = []
     began = [0.0]
@@ -194,13 +195,15 @@ def frozen_heap(report: TimingReport) -> Iterator[None]:
         else:
             pauses.append(time.perf_counter() - began[0])
 
+    frozen_before = gc.get_freeze_count() > 0
     gc.freeze()
     gc.callbacks.append(timed)
     try:
         yield
     finally:
         gc.callbacks.remove(timed)
-        gc.unfreeze()
+        if not frozen_before:
+            gc.unfreeze()
         report.extra["gc_collections"] = len(pauses)
         report.extra["gc_pause_ms_max"] = 1e3 * max(pauses, default=0.0)
 
@@ -305,7 +308,7 @@ def subscribe_link(
     Drake sets to 1 and pydrake cannot raise; ``memq://`` keeps them all). One subscription
     for all channels therefore kept each period's status and dropped the force reading that
     left with it: the controller waited a second period for a force and ran every 2 ms, its
-    10 s of control taking 21 s of the robot's.
+    10.5 s of control taking 20.9 s of the robot's.
     """
     for channel in (channels.status, channels.force) + ((channels.command,) if command else ()):
         lcm.Subscribe(channel, lambda data, channel=channel: handler(channel, data))
