@@ -102,6 +102,28 @@ def test_the_design_search_runs_and_reports_its_progress_before_its_results(tmp_
     assert lines.index(progress[-1]) < results
 
 
+def test_the_robust_search_picks_the_shipped_tuning_and_refuses_the_unscaled_model(tmp_path):
+    """``recorded_heart.py --tune-robust --quick`` (the search behind
+    ``aob_feedforward_robust``, on the shipped tuning and the same with the design tissue's
+    beta unscaled): the unscaled model misses the margin criterion over the x0.5-x2 range (both
+    its worst PM and GM fall short), the shipped one meets it and is picked, though the
+    unscaled one compensates more (a search without the criterion picks it)."""
+    import re
+
+    from drake_aob.design.motion_feedforward import ROBUST_TUNING
+
+    result = run_script("recorded_heart.py", ["--tune-robust", "--quick"], tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    rows = {
+        float(beta): score.strip()
+        for beta, score in re.findall(r"^ +\S+ +x([\d.]+) +x\S+ .* (\S+)$", result.stdout, re.M)
+    }
+    shipped = ROBUST_TUNING.model_beta_factor
+    assert rows[1.0] == "miss" and float(rows[shipped]) > 0.0
+    assert f"picked: jerk PSD {ROBUST_TUNING.jerk_psd:g}, model beta x{shipped:g}" in result.stdout
+    assert result.stdout.rstrip().endswith("the shipped ROBUST_TUNING (aob_feedforward_robust)")
+
+
 @pytest.mark.parametrize("mode", [["--tune"], []])
 def test_recorded_heart_checks_its_figure_before_the_work(tmp_path, mode):
     name = "pareto_recorded_heart.png" if mode else "recorded_heart_invivo.png"
