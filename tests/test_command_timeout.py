@@ -45,11 +45,8 @@ def stand_in(arm: str, **options):
         wall_clock=lambda: process.simulator.get_context().get_time(),
         **options,
     )
-    context = process.simulator.get_mutable_context()
-    process.side.set_initial_conditions(context)
-    process.simulator.Initialize()
+    state = process.start()
     arm_plant = process.side.plant.arm
-    state = arm_plant.GetPositionsAndVelocities(arm_plant.GetMyContextFromRoot(context))
     _, _, jacobian = ArmKinematics(arm_plant).tool_tip(state)
     press = jacobian[2] * -scenario.controller.desired_force  # J^T [0, 0, -f]
     return process, lcm, press, state[: arm_plant.num_positions()]

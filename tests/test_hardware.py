@@ -502,12 +502,8 @@ def test_sim_robot_compensation_window_ends_where_the_shutdown_starts():
     for retract in (False, True):
         lcm = DrakeLcm("memq://")
         process = build_robot_process(scenario, PROBE_ARM, lcm, channels)
-        context = process.simulator.get_mutable_context()
-        process.side.set_initial_conditions(context)
-        process.simulator.Initialize()
-        arm = process.side.plant.arm
-        state = arm.GetPositionsAndVelocities(arm.GetMyContextFromRoot(context))
-        _, _, jacobian = ArmKinematics(arm).tool_tip(state)
+        state = process.start()
+        _, _, jacobian = ArmKinematics(process.side.plant.arm).tool_tip(state)
         press = jacobian[2] * -scenario.controller.desired_force  # J^T [0, 0, -f]
         for k in range(1, 701):
             # The last RETRACT_TIME s of commands: off the tissue, or still pressing.
@@ -520,7 +516,8 @@ def test_sim_robot_compensation_window_ends_where_the_shutdown_starts():
             process.step(k * T)
         report = TimingReport(extra={"first_command_s": T, "last_command_s": 0.7})
         ratios.append(compensation(process, report)["compensation_ratio"])
-        final_forces.append(process.loggers["contact_force"].FindLog(context).data()[0, -1])
+        log = process.loggers["contact_force"].FindLog(process.simulator.get_context())
+        final_forces.append(log.data()[0, -1])
     assert final_forces[0] > 0.5 and final_forces[1] < final_forces[0] - 0.5
     assert ratios[0] is not None and ratios[1] == ratios[0]
 

@@ -538,6 +538,15 @@ class RobotProcess:
         """Whether the driver holds because the command has expired."""
         return self._held_pose is not None
 
+    def start(self) -> np.ndarray:
+        """Set the initial conditions and initialise the Simulator (as :func:`run_robot` does
+        before its loop); the arm's state at the start, ``[q; v]`` (rad, rad/s)."""
+        context = self.simulator.get_mutable_context()
+        self.side.set_initial_conditions(context)
+        self.simulator.Initialize()
+        arm = self.side.plant.arm
+        return arm.GetPositionsAndVelocities(arm.GetMyContextFromRoot(context))
+
     def step(self, now: float) -> bool:
         """One cycle: apply the newest command (or the driver's hold, if it has expired),
         advance to ``now`` (s), and send the status and force published on the way through
@@ -683,11 +692,8 @@ def run_robot(
     events with the others), ``command_timeout_first_s``, when the first of those began (s),
     and ``command_timeout_s``, the driver's tolerance (null: no timeout).
     """
-    simulator, side = process.simulator, process.side
     T = process.scenario.sample_period
-    context = simulator.get_mutable_context()
-    side.set_initial_conditions(context)
-    simulator.Initialize()
+    process.start()
     report = TimingReport()
     with frozen_heap(report):
         loop = PacedLoop(T, report)
