@@ -3,7 +3,8 @@
 traffic on the machine's interfaces), against ``drake-aob simulate breathing --arm R``.
 
     python benchmarks/bench_hardware.py [--robot probe_arm iiwa14 panda] [--duration 10]
-        [--priority normal fifo] [--no-reference] [--stall S] [--command-timeout S]
+        [--priority normal fifo] [--repeat N] [--no-reference] [--stall S]
+        [--command-timeout S]
 
 Each pair runs in ``unshare -n`` (loopback only, ``ip route add 224.0.0.0/4 dev lo``: LCM
 multicast needs the route), exactly as a user types it: ``drake-aob sim-robot --robot R --lcm
@@ -14,7 +15,10 @@ cycle, status-to-command latency), the stand-in's (its missed periods and comput
 cycle) and the compensation ratio the stand-in measured, then a table with the compensation
 ratio of ``drake-aob simulate breathing --arm R`` (run once per robot, unless
 ``--no-reference``) and the gap in points (the issue's goal: within 3). The load average
-(``uptime``) is printed before and after each pair. Targets on a 2-core machine: compute p99
+(``uptime``) is printed before and after each pair, and the CPU time the hypervisor took from
+this machine during it (``steal`` of ``/proc/stat``: on a virtual machine, stalls that no
+process here caused). ``--repeat N`` runs each pair N times (the table has a row per run: one
+run is one sample of a noisy machine). Targets on a 2-core machine: compute p99
 <= 300 us, missed periods <= 1 % (<= 0.1 % under SCHED_FIFO), latency median <= 1.5 ms.
 Figures measured while other work loads the machine are pessimistic.
 
@@ -100,6 +104,13 @@ def stall_watch(pid_file: str, channel: str, commands: int, seconds: float) -> N
     os.kill(pid, signal.SIGCONT)
 
 
+def steal_seconds() -> float:
+    """CPU time taken by the hypervisor so far, all CPUs, s (0 where not reported)."""
+    fields = Path("/proc/stat").read_text().splitlines()[0].split()
+    # cpu user nice system idle iowait irq softirq steal ...: in USER_HZ ticks.
+    return int(fields[8]) / os.sysconf("SC_CLK_TCK") if len(fields) > 8 else 0.0
+
+
 def reference_ratio(robot: str) -> float:
     """The compensation ratio of ``drake-aob simulate breathing --arm robot``."""
     command = [sys.executable, "-m", "drake_aob.cli.main", "simulate", "breathing"]
@@ -127,6 +138,7 @@ def report(robot: str, duration: float, priority: str, run: dict, sim: dict) -> 
     )
     print(
         f"    statuses answered {run['statuses_answered']}, stale events {run['stale_events']}, "
+        f"longest gap {run['longest_gap_ms']:.0f} ms, "
         f"longest collector pause {run.get('gc_pause_ms_max')} ms"
     )
     sim_share = 100.0 * sim["missed_periods"] / max(1, sim["cycles"])
@@ -154,10 +166,11 @@ def table(rows: list[tuple], references: dict[str, float | None]) -> None:
     print()
     print(
         "| robot | priority | missed (run) | compute p99 us | latency median ms "
-        "| missed (sim-robot) | sim-robot us median/p99 | compensation | simulate | gap |"
+        "| missed (sim-robot) | sim-robot us median/p99 | stale events | steal ms "
+        "| compensation | simulate | gap |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|")
-    for robot, priority, run, sim in rows:
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for robot, priority, run, sim, steal in rows:
         ours, theirs = sim.get("compensation_ratio"), references.get(robot)
         gap = "-" if ours is None or theirs is None else f"{100 * (ours - theirs):+.1f} pt"
         print(
@@ -165,8 +178,20 @@ def table(rows: list[tuple], references: dict[str, float | None]) -> None:
             f"| {run['compute_us_p99']:.0f} | {run['latency_ms_median']:.2f} "
             f"| {100 * sim['missed_periods'] / max(1, sim['cycles']):.2f} % "
             f"| {sim['compute_us_median']:.0f} / {sim['compute_us_p99']:.0f} "
+            f"| {run['stale_events']} | {1e3 * steal:.0f} "
             f"| {points(ours)} | {points(theirs)} | {gap} |"
         )
+    if not references:
+        return
+    print()
+    for robot, priority in dict.fromkeys((robot, priority) for robot, priority, *_ in rows):
+        gaps = [
+            100 * (sim["compensation_ratio"] - references[robot])
+            for r, p, _, sim, _ in rows
+            if (r, p) == (robot, priority) and sim.get("compensation_ratio") is not None
+        ]
+        within = sum(abs(gap) <= 3.0 for gap in gaps)
+        print(f"{robot}, {priority}: within 3 points of simulate in {within} of {len(gaps)} runs")
 
 
 def main() -> int:
@@ -180,6 +205,7 @@ def main() -> int:
         default=["normal", "fifo"],
         help="normal, and/or SCHED_FIFO 50 (chrt -f 50) (default both)",
     )
+    parser.add_argument("--repeat", type=int, default=1, metavar="N", help="runs per pair")
     parser.add_argument(
         "--no-reference", action="store_true", help="skip drake-aob simulate's ratio"
     )
@@ -191,6 +217,8 @@ def main() -> int:
     )
     parser.add_argument("--stall-watch", nargs=4, help=argparse.SUPPRESS)
     arguments = parser.parse_args()
+    if arguments.repeat < 1:
+        parser.error(f"--repeat must be at least 1, got {arguments.repeat}")
     if arguments.stall_watch:
         pid_file, channel, commands, seconds = arguments.stall_watch
         stall_watch(pid_file, channel, int(commands), float(seconds))
@@ -198,8 +226,9 @@ def main() -> int:
     print(f"load before: {os.getloadavg()[0]:.2f} (1 min average)")
     rows = []
     for robot in arguments.robot:
-        for priority in arguments.priority:
+        for priority in arguments.priority * arguments.repeat:
             fifo = priority == "fifo"
+            stolen = steal_seconds()
             try:
                 run, sim = run_pair(
                     robot, arguments.duration, fifo, arguments.stall, arguments.command_timeout
@@ -207,10 +236,14 @@ def main() -> int:
             except RuntimeError as error:
                 print(f"robot {robot}, {priority}: {error}", file=sys.stderr)
                 return 1
+            stolen = steal_seconds() - stolen
             shown = "SCHED_FIFO 50" if fifo else "normal"
             report(robot, arguments.duration, shown, run, sim)
-            rows.append((robot, shown, run, sim))
-            print(f"  load after: {os.getloadavg()[0]:.2f} (1 min average)")
+            rows.append((robot, shown, run, sim, stolen))
+            print(
+                f"  load after: {os.getloadavg()[0]:.2f} (1 min average); "
+                f"stolen by the hypervisor during the pair: {1e3 * stolen:.0f} ms"
+            )
     references = {}
     if not arguments.no_reference:
         for robot in arguments.robot:
