@@ -59,9 +59,7 @@ def test_tighter_constraints_never_score_better(short_tuning_runs):
     assert tight <= loose
 
 
-def test_tune_command_writes_a_scenario_that_simulate_accepts(
-    run_cli, tmp_path, short_tuning_runs
-):
+def test_tune_command_writes_a_scenario_that_simulate_accepts(run_cli, tmp_path, short_tuning_runs):
     output = tmp_path / "tuned.yaml"
     code, out, _ = run_cli("tune", "breathing", "--controller", "pi", "-o", str(output), "--json")
     report = json.loads(out)
