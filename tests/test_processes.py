@@ -85,6 +85,48 @@ def test_an_interrupt_is_one_line_and_ends_every_worker(send, status):
     assert alive == []
 
 
+#: A command whose interrupt a library turns into an error of its own, as pybind11 does when
+#: SIGTERM arrives while it initialises an extension module (scipy's, on import).
+REWRAPPED_INTERRUPT = textwrap.dedent(
+    """
+    import os, signal, sys, time
+    from drake_aob.cli.common import Interrupted, run_interruptible
+
+    def command():
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)
+            while True:
+                time.sleep(0.01)
+        except Interrupted as error:
+            raise ImportError("initialization failed") from error
+
+    sys.exit(run_interruptible(command, "importing"))
+    """
+)
+
+
+def test_an_interrupt_a_library_rewraps_is_still_one_line_and_143():
+    done = subprocess.run(
+        [sys.executable, "-c", REWRAPPED_INTERRUPT],
+        cwd=ROOT,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        capture_output=True,
+        text=True,
+        timeout=60.0,
+    )
+    assert (done.returncode, done.stderr) == (143, "importing: interrupted\n")
+
+
+def test_an_error_without_an_interrupt_is_not_taken_for_one():
+    from drake_aob.cli.common import run_interruptible
+
+    def command() -> int:
+        raise ImportError("initialization failed")
+
+    with pytest.raises(ImportError, match="initialization failed"):
+        run_interruptible(command, "importing")
+
+
 @pytest.mark.skipif(
     threading.current_thread() is not threading.main_thread(), reason="signals: main thread"
 )

@@ -183,18 +183,22 @@ def run_interruptible(command: Callable[[], int], name: str) -> int:
     be blocked in a lock (waiting for a pool's results) that a signal delivered to another
     thread would not wake. That thread ends every child process (worker pools, Dask workers),
     so that no ``finally`` waits for a worker's task, then raises :class:`Interrupted` in the
-    main thread; a second signal exits at once. Workers ignore the terminal's Ctrl-C
-    themselves (:mod:`drake_aob.processes`), so the user sees one line.
+    main thread; a second signal exits at once. Whatever escapes ``command`` once a signal has
+    been raised is its echo (an extension module's import turns it into an ``ImportError``).
+    Workers ignore the terminal's Ctrl-C themselves (:mod:`drake_aob.processes`), so the user
+    sees one line.
     """
     if threading.current_thread() is not threading.main_thread():
         return command()  # signals are the main thread's to handle
 
     finished, relayed = threading.Event(), threading.Event()
+    received: list[int] = []  # the signals raised in the main thread, in order
 
     def raise_interrupted(signal_number: int, _frame: object) -> None:
         if not relayed.is_set():  # the main thread received the signal itself
             logging.disable(logging.CRITICAL)
             end_child_processes()
+        received.append(signal_number)
         raise Interrupted(signal_number)
 
     def wait_for_signals() -> None:
@@ -220,11 +224,19 @@ def run_interruptible(command: Callable[[], int], name: str) -> int:
     waiter.start()
     try:
         return command()
-    except KeyboardInterrupt as error:
+    except BaseException as error:
+        # Once interrupted, whatever escapes is the interrupt's echo: Interrupted raised in a
+        # C extension's import comes out as that module's ImportError ("initialization failed").
+        if received:
+            signal_number = received[0]
+        elif isinstance(error, KeyboardInterrupt):
+            signal_number = getattr(error, "signal_number", signal.SIGINT)
+        else:
+            raise
         # Children started since (a Dask nanny restarts the worker it lost) end too.
         end_child_processes()
         print(f"{name}: interrupted", file=sys.stderr)
-        return 128 + getattr(error, "signal_number", signal.SIGINT)
+        return 128 + signal_number
     finally:
         finished.set()
         if waiter.is_alive():
