@@ -143,14 +143,16 @@ def test_a_signal_in_a_deferred_section_is_raised_on_leaving_it():
     assert reached_the_end
 
 
-def _loaded_before_any_import() -> tuple[bool, float]:
-    return "drake_aob.scenarios.experiment" in sys.modules, time.process_time()
+def _loaded_and_parent() -> tuple[bool, int]:
+    return "drake_aob.scenarios.experiment" in sys.modules, os.getppid()
 
 
 def test_a_worker_is_forked_with_the_simulation_modules_already_imported():
     from drake_aob.processes import process_pool
 
     with process_pool(1) as pool:
-        loaded, cpu_seconds = pool.submit(_loaded_before_any_import).result()
-    # Imported by the fork server, not by the worker (which would spend seconds on it).
-    assert loaded and cpu_seconds < 0.5
+        loaded, parent = pool.submit(_loaded_and_parent).result()
+    # Forked from the fork server (not from this process), which had Drake's library mapped
+    # before it forked: the worker inherits the import instead of spending seconds on its own.
+    assert loaded and parent != os.getpid()
+    assert "/libdrake.so" in Path(f"/proc/{parent}/maps").read_text()
