@@ -6,11 +6,16 @@ shipped files byte for byte: the data are reproducible from their scripts.
 
 from __future__ import annotations
 
+import os
+import runpy
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
+
+from drake_aob.processes import worker_context
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 DATA = EXAMPLES / "data"
@@ -52,15 +57,39 @@ WRITES_SHIPPED_DATA = {
 }
 
 
+def _run_as_script(path: str, argv: list[str], cwd: str, stdout: str, stderr: str) -> None:
+    """In a worker process: what ``python path *argv`` does, its output in two files."""
+    os.chdir(cwd)
+    for descriptor, name in ((1, stdout), (2, stderr)):
+        handle = os.open(name, os.O_WRONLY | os.O_CREAT | os.O_TRUNC)
+        os.dup2(handle, descriptor)
+        os.close(handle)
+    sys.stdout = open(1, "w", closefd=False)  # noqa: SIM115 (the process's own stream)
+    sys.stderr = open(2, "w", buffering=1, closefd=False)  # noqa: SIM115
+    sys.argv = [path, *argv]
+    sys.path[0] = str(Path(path).parent)
+    runpy.run_path(path, run_name="__main__")  # SystemExit: the exit status, as for python
+
+
 def run_script(script: str, arguments: list[str], tmp: Path) -> subprocess.CompletedProcess:
+    """``python examples/<script> <arguments>`` in ``tmp``, in a process forked from the
+    library's fork server (drake_aob.processes): a fresh process, as the command is, without
+    paying the library's imports (4-5 s here) once per script."""
     argv = [a.replace("{tmp}", str(tmp)) for a in arguments]
-    return subprocess.run(
-        [sys.executable, str(EXAMPLES / script), *argv],
-        capture_output=True,
-        text=True,
-        cwd=tmp,
-        timeout=900,
-    )
+    with tempfile.TemporaryDirectory() as streams:
+        out, err = Path(streams, "stdout"), Path(streams, "stderr")
+        process = worker_context().Process(
+            target=_run_as_script, args=(str(EXAMPLES / script), argv, str(tmp), str(out), str(err))
+        )
+        process.start()
+        process.join(timeout=900)
+        if process.exitcode is None:
+            process.kill()
+            process.join()
+            raise subprocess.TimeoutExpired(script, 900)
+        return subprocess.CompletedProcess(
+            [script, *argv], process.exitcode, out.read_text(), err.read_text()
+        )
 
 
 def test_every_example_script_has_a_run():

@@ -59,21 +59,19 @@ def test_beta_estimate_converges_to_the_simulated_tissue_within_five_percent():
     assert np.mean(force[-1000:]) == pytest.approx(2.0, abs=0.02)
 
 
-@pytest.mark.parametrize("name", ["breathing", "heart"])
-def test_moving_tissue_runs_give_a_compensation_ratio(name):
-    result = run_experiment(short(name, 8.0, 3.0))
-    metrics = result.metrics
-    assert 0.0 < metrics["compensation_ratio"] < 1.0
-    assert metrics["force_error_p2p_N_uncontrolled"] > metrics["force_error_p2p_N"] > 0.0
-    for run in (result.run, result.reference):
-        for _, data in run.signals.values():
-            assert np.all(np.isfinite(data))
-
-
-def test_breathing_compensation_beats_heart_compensation():
-    breathing = run_experiment(short("breathing", 8.0, 3.0)).metrics["compensation_ratio"]
-    heart = run_experiment(short("heart", 8.0, 3.0)).metrics["compensation_ratio"]
-    assert breathing > 0.9 > heart  # the AOB amplifies the heartbeat harmonics (2-10 Hz)
+def test_moving_tissue_runs_give_a_compensation_ratio_and_breathing_the_better_one():
+    ratios = {}
+    for name in ("breathing", "heart"):
+        result = run_experiment(short(name, 8.0, 3.0))
+        metrics = result.metrics
+        assert 0.0 < metrics["compensation_ratio"] < 1.0
+        assert metrics["force_error_p2p_N_uncontrolled"] > metrics["force_error_p2p_N"] > 0.0
+        for run in (result.run, result.reference):
+            for _, data in run.signals.values():
+                assert np.all(np.isfinite(data))
+        ratios[name] = metrics["compensation_ratio"]
+    # The AOB amplifies the heartbeat harmonics (2-10 Hz).
+    assert ratios["breathing"] > 0.9 > ratios["heart"]
 
 
 def test_runs_are_deterministic_per_seed():

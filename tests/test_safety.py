@@ -213,9 +213,11 @@ def test_fault_specs_parse_with_defaults_and_refuse_what_is_wrong():
     assert FaultSpec("nan").describe()["kind"] == "nan"
 
 
-def faulted(experiment: str, controller: str, fault: str, *, supervisor: bool = True):
+def faulted(
+    experiment: str, controller: str, fault: str, *, supervisor: bool = True, duration: float = 10.0
+):
     scenario = apply_controller(preset(experiment), controller)
-    scenario.duration = 10.0
+    scenario.duration = duration
     scenario.safety.enabled = supervisor
     scenario.faults = [fault]
     run = simulate(scenario)
@@ -224,7 +226,8 @@ def faulted(experiment: str, controller: str, fault: str, *, supervisor: bool = 
 
 @pytest.mark.parametrize("fault", ["nan:start=6", "spike:start=6", "dropout:start=6"])
 def test_sensor_faults_on_the_heart_are_contained(fault):
-    run, metrics = faulted("heart", "aob_periodic", fault)
+    # Two seconds past the fault: eight times the quarter second the recovery may take.
+    run, metrics = faulted("heart", "aob_periodic", fault, duration=8.0)
     times, force = run.signal("contact_force")
     assert metrics["nan_free"] and metrics["safety_limit_violations"] == 0
     detected = [event for event in metrics["faults_detected"] if event["time"] >= 6.0]
