@@ -261,7 +261,10 @@ class ReflectingRobot:
     def __init__(self, lcm: DrakeLcm, positions: np.ndarray):
         self.lcm, self.positions = lcm, positions
         self.commands: list[tuple[float, lcmt_iiwa_command]] = []
-        self.frozen: list[int] = []  # objects in the collector's frozen generation, by command
+        # Objects in the collector's frozen generation at every 25th command: counting them
+        # walks the frozen heap (13 ms here), which at every command would be the robot's
+        # whole cycle and late answers.
+        self.frozen: list[int] = []
         self.first_status = time.perf_counter()
         lcm.Subscribe("IIWA_COMMAND", self._answer)
         self.publish()
@@ -275,7 +278,8 @@ class ReflectingRobot:
 
     def _answer(self, data: bytes):
         self.commands.append((time.perf_counter(), lcmt_iiwa_command.decode(data)))
-        self.frozen.append(gc.get_freeze_count())
+        if len(self.commands) % 25 == 1:
+            self.frozen.append(gc.get_freeze_count())
         self.publish()
 
 
@@ -310,9 +314,9 @@ def test_startup_holds_then_approaches_then_retracts(tmp_path):
     assert trace["measured_force"].size == report["cycles"]
     assert MODES[int(trace["supervisor_mode"][0])] == "reapproach"
     assert np.all(trace["desired_force"] == scenario.controller.desired_force)
-    # The heap frozen from the first command to the last (no full collection scans pydrake's
-    # objects in the loop), then thawed; the collections that ran are timed.
-    assert min(robot.frozen) > 10_000 and gc.get_freeze_count() == 0
+    # The heap frozen from the first command on (no full collection scans pydrake's objects in
+    # the loop), then thawed; the collections that ran are timed.
+    assert len(robot.frozen) >= 10 and min(robot.frozen) > 10_000 and gc.get_freeze_count() == 0
     assert report["gc_collections"] > 0 and report["gc_pause_ms_max"] > 0.0
 
 
