@@ -8,6 +8,7 @@ time, the robot models among them, is inside the wheel.
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import subprocess
@@ -22,10 +23,25 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.fixture(scope="module")
-def wheel_environment(tmp_path_factory) -> Path:
-    """A fresh virtual environment with the repository's wheel installed; returns its python."""
-    work = tmp_path_factory.mktemp("wheel")
+@pytest.fixture(scope="session")
+def wheel_environment(tmp_path_factory, worker_id) -> Path:
+    """A fresh virtual environment with the repository's wheel installed; returns its python.
+
+    Built once per test run: the test workers share this run's temporary folder, and the first
+    to take the lock builds it (pytest-xdist's recipe for a session fixture run once)."""
+    run = tmp_path_factory.getbasetemp()
+    shared = run if worker_id == "master" else run.parent
+    with (shared / "wheel.lock").open("w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        python = shared / "wheel" / "venv" / "bin" / "python"
+        if not (shared / "wheel" / "built").exists():
+            build_wheel_environment(shared / "wheel")
+            (shared / "wheel" / "built").touch()
+    return python
+
+
+def build_wheel_environment(work: Path) -> None:
+    work.mkdir()
     subprocess.run(
         [sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", str(work), str(ROOT)],
         check=True,
@@ -62,7 +78,6 @@ def wheel_environment(tmp_path_factory) -> Path:
     # After the install: through the path file pip would see the editable install of the
     # repository (same name and version) and install nothing.
     (site_packages / "test_environment.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
-    return python
 
 
 def test_the_wheel_install_is_the_one_imported(wheel_environment, tmp_path):
