@@ -319,7 +319,9 @@ def test_bad_scenario_choices_name_their_field(run_cli, tmp_path, text, field):
 
 
 def test_the_tissue_estimate_is_printed_and_in_the_json(run_cli):
-    code, out, _ = run_cli("simulate", "static", "--duration", "4", "--estimate-tissue")
+    # The text's lines on a short run; the estimate's value on the longer one, in the JSON.
+    short = ("--duration", "1.5", "--metrics-start", "0.5")
+    code, out, _ = run_cli("simulate", "static", *short, "--estimate-tissue")
     assert code == 0
     assert "final tissue estimate" in out and "excitation (last window)" in out
     code, out, _ = run_cli("simulate", "static", "--duration", "4", "--estimate-tissue", "--json")
