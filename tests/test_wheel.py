@@ -11,6 +11,7 @@ from __future__ import annotations
 import fcntl
 import json
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -41,6 +42,7 @@ def wheel_environment(tmp_path_factory, worker_id) -> Path:
 
 
 def build_wheel_environment(work: Path) -> None:
+    shutil.rmtree(work, ignore_errors=True)  # what a worker's failed build left
     work.mkdir()
     subprocess.run(
         [sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", str(work), str(ROOT)],
