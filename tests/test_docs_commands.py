@@ -80,10 +80,10 @@ RUNS = command_runs()
 #: The simulated window of a ``simulate`` or ``compare`` command in this test, s, with errors
 #: measured over its second half, where the command runs its default window or one longer than
 #: :data:`SHOWN_WINDOW`; a window it shows up to that (chosen for what happens in it, e.g. a
-#: fault at 6 s) it keeps. Three seconds run every stage of a command (its Diagram, the
+#: fault at 6 s) it keeps. Two seconds run every stage of a command (its Diagram, the
 #: controller's start, its metrics and figures); what a longer run shows, such as a blind rate
 #: estimate locking after 5 s, has its own tests (tests/test_periodic.py).
-WINDOW, SHOWN_WINDOW = 3.0, 10.0
+WINDOW, SHOWN_WINDOW = 2.0, 10.0
 
 
 def within_window(words: list[str]) -> list[str]:
@@ -106,9 +106,9 @@ def within_window(words: list[str]) -> list[str]:
 
 def test_the_window_is_cut_only_where_it_is_longer():
     assert within_window(["simulate", "heart", "--duration", "25", "--json"]) == [
-        "simulate", "heart", "--json", "--duration", "3", "--metrics-start", "1.5",
+        "simulate", "heart", "--json", "--duration", "2", "--metrics-start", "1",
     ]  # fmt: skip
-    assert within_window(["compare", "heart"])[-4:] == ["--duration", "3", "--metrics-start", "1.5"]
+    assert within_window(["compare", "heart"])[-4:] == ["--duration", "2", "--metrics-start", "1"]
     for shown in (["--duration", "2", "--metrics-start", "1"], ["--duration", "10"]):
         assert within_window(["simulate", "static", *shown]) == ["simulate", "static", *shown]
     assert within_window(["tune", "heart"]) == ["tune", "heart"]
