@@ -143,20 +143,19 @@ def test_a_run_scenario_carries_what_the_run_drew():
     assert scenario.duration == distribution.duration
 
 
-def test_results_are_the_same_on_one_worker_and_on_two():
+def test_results_are_the_same_on_two_workers_as_one_after_another_in_one_process():
     distribution = short(montecarlo.load_distribution())
     specs = montecarlo.draw_runs(distribution, 3, seed=3)
     jobs = montecarlo.make_jobs(preset("breathing"), distribution, specs)
     seen = []
-    one = montecarlo.run_on_dask(jobs, workers=1, progress=seen.append)
-    two = montecarlo.run_on_dask(jobs, workers=2)
-    assert one == two
-    assert [record["index"] for record in one] == [0, 1, 2] and len(seen) == 3
-    for record in one:
+    two = montecarlo.run_on_dask(jobs, workers=2, progress=seen.append)
+    assert [record["index"] for record in two] == [0, 1, 2] and len(seen) == 3
+    for record in two:
         assert set(montecarlo.MEASURED) <= set(record)
         assert record["bounded"] and record["max_force_N"] > 1.0
-    # And the same as the task run in this process.
-    assert montecarlo.run_task(jobs[1]) == one[1]
+    # The tasks one after another in this process, as a single worker runs them (a Dask
+    # worker of its own runs them in the command-line tests): the same records.
+    assert [montecarlo.run_task(job) for job in jobs] == two
 
 
 def test_a_worker_killed_mid_run_loses_only_its_task_which_runs_again():
