@@ -117,6 +117,44 @@ def test_an_interrupt_a_library_rewraps_is_still_one_line_and_143():
     assert (done.returncode, done.stderr) == (143, "importing: interrupted\n")
 
 
+#: A command that leaves a thread behind which logs once the command has returned, as a Dask
+#: cluster's event loop does when its nannies lose their workers.
+LOGS_AFTER_THE_INTERRUPT = textwrap.dedent(
+    """
+    import logging, os, signal, sys, threading, time
+    from drake_aob.cli.common import run_interruptible
+
+    returned = threading.Event()
+
+    def echo():
+        returned.wait()
+        logging.getLogger("distributed.nanny").error("worker lost")
+
+    def command():
+        threading.Thread(target=echo).start()
+        os.kill(os.getpid(), signal.SIGINT)
+        while True:
+            time.sleep(0.01)
+
+    code = run_interruptible(command, "study")
+    returned.set()
+    sys.exit(code)
+    """
+)
+
+
+def test_what_threads_log_after_an_interrupt_is_not_shown():
+    done = subprocess.run(
+        [sys.executable, "-c", LOGS_AFTER_THE_INTERRUPT],
+        cwd=ROOT,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        capture_output=True,
+        text=True,
+        timeout=60.0,
+    )
+    assert (done.returncode, done.stderr) == (130, "study: interrupted\n")
+
+
 def test_an_error_without_an_interrupt_is_not_taken_for_one():
     from drake_aob.cli.common import run_interruptible
 

@@ -184,7 +184,8 @@ def run_interruptible(command: Callable[[], int], name: str) -> int:
     thread would not wake. That thread ends every child process (worker pools, Dask workers),
     so that no ``finally`` waits for a worker's task, then raises :class:`Interrupted` in the
     main thread; a second signal exits at once. Whatever escapes ``command`` once a signal has
-    been raised is its echo (an extension module's import turns it into an ``ImportError``).
+    been raised is its echo (an extension module's import turns it into an ``ImportError``),
+    and logging stays off after an interrupt, for what other threads log while the process ends.
     Workers ignore the terminal's Ctrl-C themselves (:mod:`drake_aob.processes`), so the user
     sees one line.
     """
@@ -233,6 +234,11 @@ def run_interruptible(command: Callable[[], int], name: str) -> int:
             signal_number = getattr(error, "signal_number", signal.SIGINT)
         else:
             raise
+        # Logging stays off from here to the exit: the threads libraries left running (a Dask
+        # cluster's event loop, its nannies losing their workers) log the interrupt's echo
+        # while the process ends.
+        logging.disable(logging.CRITICAL)
+        received.append(signal_number)
         # Children started since (a Dask nanny restarts the worker it lost) end too.
         end_child_processes()
         print(f"{name}: interrupted", file=sys.stderr)
@@ -243,6 +249,7 @@ def run_interruptible(command: Callable[[], int], name: str) -> int:
             signal.pthread_kill(waiter.ident, signal.SIGINT)  # wakes it, to return
             waiter.join()
         signal.pthread_sigmask(signal.SIG_SETMASK, mask)
-        logging.disable(logging.NOTSET)
+        if not received:
+            logging.disable(logging.NOTSET)
         for number, handler in previous.items():
             signal.signal(number, handler)
