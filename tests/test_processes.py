@@ -85,6 +85,18 @@ def test_an_interrupt_is_one_line_and_ends_every_worker(send, status):
     assert alive == []
 
 
+def run_python(source: str) -> subprocess.CompletedProcess:
+    """``python -c source`` with the repository importable; its output captured."""
+    return subprocess.run(
+        [sys.executable, "-c", source],
+        cwd=ROOT,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        capture_output=True,
+        text=True,
+        timeout=60.0,
+    )
+
+
 #: A command whose interrupt a library turns into an error of its own, as pybind11 does when
 #: SIGTERM arrives while it initialises an extension module (scipy's, on import).
 REWRAPPED_INTERRUPT = textwrap.dedent(
@@ -106,14 +118,7 @@ REWRAPPED_INTERRUPT = textwrap.dedent(
 
 
 def test_an_interrupt_a_library_rewraps_is_still_one_line_and_143():
-    done = subprocess.run(
-        [sys.executable, "-c", REWRAPPED_INTERRUPT],
-        cwd=ROOT,
-        env={**os.environ, "PYTHONPATH": str(ROOT)},
-        capture_output=True,
-        text=True,
-        timeout=60.0,
-    )
+    done = run_python(REWRAPPED_INTERRUPT)
     assert (done.returncode, done.stderr) == (143, "importing: interrupted\n")
 
 
@@ -144,14 +149,7 @@ LOGS_AFTER_THE_INTERRUPT = textwrap.dedent(
 
 
 def test_what_threads_log_after_an_interrupt_is_not_shown():
-    done = subprocess.run(
-        [sys.executable, "-c", LOGS_AFTER_THE_INTERRUPT],
-        cwd=ROOT,
-        env={**os.environ, "PYTHONPATH": str(ROOT)},
-        capture_output=True,
-        text=True,
-        timeout=60.0,
-    )
+    done = run_python(LOGS_AFTER_THE_INTERRUPT)
     assert (done.returncode, done.stderr) == (130, "study: interrupted\n")
 
 
