@@ -223,6 +223,7 @@ def run_interruptible(command: Callable[[], int], name: str) -> int:
     mask = signal.pthread_sigmask(signal.SIG_BLOCK, HANDLED_SIGNALS)
     waiter = threading.Thread(target=wait_for_signals, name="drake-aob signals", daemon=True)
     waiter.start()
+    interrupted = False
     try:
         return command()
     except BaseException as error:
@@ -238,7 +239,7 @@ def run_interruptible(command: Callable[[], int], name: str) -> int:
         # cluster's event loop, its nannies losing their workers) log the interrupt's echo
         # while the process ends.
         logging.disable(logging.CRITICAL)
-        received.append(signal_number)
+        interrupted = True
         # Children started since (a Dask nanny restarts the worker it lost) end too.
         end_child_processes()
         print(f"{name}: interrupted", file=sys.stderr)
@@ -249,7 +250,7 @@ def run_interruptible(command: Callable[[], int], name: str) -> int:
             signal.pthread_kill(waiter.ident, signal.SIGINT)  # wakes it, to return
             waiter.join()
         signal.pthread_sigmask(signal.SIG_SETMASK, mask)
-        if not received:
+        if not interrupted:
             logging.disable(logging.NOTSET)
         for number, handler in previous.items():
             signal.signal(number, handler)
