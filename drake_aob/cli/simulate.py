@@ -596,7 +596,8 @@ def run(arguments: argparse.Namespace) -> int:
     def advance(time: float) -> None:
         bar.update(time - bar.n)
 
-    # The reference runs (uncontrolled, paper's AOB) in parallel processes beside this one.
+    # The reference runs (uncontrolled, paper's AOB) in worker processes beside this one when
+    # they are long enough to pay for starting them.
     result = run_experiment(scenario, meshcat=meshcat, parallel=meshcat is None, progress=advance)
     bar.close()
     if arguments.json:

@@ -532,6 +532,22 @@ def simulate_text(text: str) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], 
     return run.signals, run.wall_time
 
 
+#: Simulated seconds of reference runs (their duration times their number) from which
+#: ``run_experiment(parallel=True)`` sends them to worker processes. A worker starts as a fresh
+#: interpreter that imports the simulation modules (seconds of start-up, on the core the
+#: scenario's own run needs on a 2-core machine), and a reference costs about what the
+#: scenario's run costs: below this, running them here after it finishes sooner
+#: (``benchmarks/bench_references.py`` times both ways).
+PARALLEL_REFERENCES_MIN_SECONDS = 120.0
+
+
+def references_in_workers(references: dict[str, Scenario]) -> bool:
+    """Whether ``run_experiment(parallel=True)`` runs these reference scenarios in worker
+    processes (see :data:`PARALLEL_REFERENCES_MIN_SECONDS`)."""
+    simulated = sum(reference.duration for reference in references.values())
+    return bool(references) and simulated >= PARALLEL_REFERENCES_MIN_SECONDS
+
+
 def run_experiment(
     scenario: Scenario,
     *,
@@ -544,9 +560,11 @@ def run_experiment(
     With the periodic AOB or the feed-forward the same scenario is also run with the paper's
     AOB, and its compensation ratio is reported beside (``compensation_ratio_paper_aob``). With
     ``parallel`` those reference runs go to worker processes while the scenario runs here
-    (each builds its own Diagram from the scenario's YAML text). ``progress`` follows the
-    scenario's own run (simulated seconds). The scenario's Diagram is built before any run
-    starts, so that a bad scenario is refused at once.
+    (each builds its own Diagram from the scenario's YAML text) when they are long enough to
+    pay for the workers' start-up (:func:`references_in_workers`); the figures are the same
+    either way. ``progress`` follows the scenario's own run (simulated seconds). The
+    scenario's Diagram is built before any run starts, so that a bad scenario is refused at
+    once.
     """
     loop = build_closed_loop(scenario, meshcat=meshcat)
     references: dict[str, Scenario] = {}
@@ -557,7 +575,7 @@ def run_experiment(
     if isinstance(scenario.controller.law, PeriodicAob) or scenario.controller.feedforward.enabled:
         references["paper_aob"] = paper_aob(scenario)
     done: dict[str, SimulationRun] = {}
-    if parallel and references:
+    if parallel and references_in_workers(references):
         with process_pool(len(references)) as pool:
             futures = {
                 name: pool.submit(simulate_text, dump_scenario(reference))

@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 
 from drake_aob.errors import InvalidDataError, InvalidParameterError
-from drake_aob.scenarios.experiment import run_experiment, simulate
+from drake_aob.scenarios import experiment
+from drake_aob.scenarios.controllers import apply_controller
+from drake_aob.scenarios.experiment import references_in_workers, run_experiment, simulate
 from drake_aob.scenarios.scenario import dump_scenario, load_scenario, preset
 from drake_aob.scenarios.sections import Off, Recorded
 from drake_aob.scenarios.stations import build_closed_loop
@@ -74,6 +76,40 @@ def test_moving_tissue_runs_give_a_compensation_ratio_and_breathing_the_better_o
         ratios[name] = metrics["compensation_ratio"]
     # The AOB amplifies the heartbeat harmonics (2-10 Hz).
     assert ratios["breathing"] > 0.9 > ratios["heart"]
+
+
+def test_references_go_to_workers_only_when_long_enough_to_pay_for_them():
+    threshold = experiment.PARALLEL_REFERENCES_MIN_SECONDS
+    one = {"uncontrolled": short("breathing", threshold / 2, 1.0)}
+    two = {"uncontrolled": short("heart", threshold / 2, 1.0), "paper_aob": preset("heart")}
+    two["paper_aob"].duration = threshold / 2
+    assert not references_in_workers({})
+    assert not references_in_workers(one)
+    assert references_in_workers(two)
+
+
+def test_short_references_run_here_with_parallel_asked_for(monkeypatch):
+    def no_workers(workers):
+        raise AssertionError(f"{workers} worker processes started for a 2 s reference")
+
+    monkeypatch.setattr(experiment, "process_pool", no_workers)
+    scenario = short("breathing", 2.0, 1.0)
+    asked = run_experiment(scenario, parallel=True).metrics
+    assert _figures(asked) == _figures(run_experiment(scenario).metrics)
+
+
+@pytest.mark.slow
+def test_references_in_workers_give_the_figures_run_here(monkeypatch):
+    # Two references: the uncontrolled one and the paper's AOB.
+    scenario = apply_controller(short("heart", 2.0, 1.0), "aob_periodic")
+    here = run_experiment(scenario).metrics
+    monkeypatch.setattr(experiment, "PARALLEL_REFERENCES_MIN_SECONDS", 0.0)
+    assert _figures(run_experiment(scenario, parallel=True).metrics) == _figures(here)
+
+
+def _figures(metrics: dict) -> dict:
+    """The metrics but the run's speed."""
+    return {key: value for key, value in metrics.items() if key != "realtime_factor"}
 
 
 @pytest.mark.slow
