@@ -4,13 +4,15 @@
 
 A moving-tissue experiment also runs its uncontrolled reference (and, for the periodic AOB or
 the feed-forward, the paper's AOB): ``run_experiment(parallel=True)``, what ``simulate`` asks
-for, runs them in worker processes when they are long enough
-(:data:`drake_aob.scenarios.experiment.PARALLEL_REFERENCES_MIN_SECONDS`), else here after the
+for, runs them in worker processes when they are long enough and a core is free
+(:func:`drake_aob.scenarios.experiment.references_in_workers`), else here after the
 scenario's own run. This times the whole command, each way, on the breathing preset (one
 reference) and the heart preset with ``aob_periodic`` (two), for each duration, the two ways
 alternately in fresh processes (a worker's start-up, the fork server importing the simulation
 modules, is part of what is measured), and prints the median wall time of each and their
-ratio, with the load average beside: the threshold is where the ratio crosses 1.
+ratio, with the load average beside: the threshold
+(:data:`~drake_aob.scenarios.experiment.PARALLEL_REFERENCES_MIN_SECONDS`) is where the ratio
+crosses 1 on a machine with a free core.
 """
 
 from __future__ import annotations
@@ -27,23 +29,25 @@ EXPERIMENTS = {
     "heart, aob_periodic": ["heart", "--controller", "aob_periodic"],
 }
 
-#: The command line run with the threshold set (0: always in workers; inf: never).
+#: The command line run with the references' place forced (argv[1]: "workers" or "here").
 PROGRAM = (
     "import sys\n"
     "import drake_aob.scenarios.experiment as experiment\n"
-    "experiment.PARALLEL_REFERENCES_MIN_SECONDS = float(sys.argv[1])\n"
+    "experiment.references_in_workers = lambda references: sys.argv[1] == 'workers'\n"
     "from drake_aob.cli.main import main\n"
     "sys.exit(main(sys.argv[2:]))\n"
 )
 
 
-def wall_time(threshold: float, arguments: list[str]) -> float:
-    """Seconds of one ``drake-aob simulate ARGUMENTS --json`` in a fresh process."""
+def wall_time(where: str, arguments: list[str]) -> float:
+    """Seconds of one ``drake-aob simulate ARGUMENTS --json`` in a fresh process, its
+    references run ``where`` ("workers" or "here")."""
     start = time.perf_counter()
     subprocess.run(
-        [sys.executable, "-c", PROGRAM, str(threshold), "simulate", *arguments, "--json"],
+        [sys.executable, "-c", PROGRAM, where, "simulate", *arguments, "--json"],
         check=True,
         stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
     )
     return time.perf_counter() - start
 
@@ -59,8 +63,8 @@ def main() -> None:
             command = [*experiment, "--duration", f"{duration:g}"]
             here, workers = [], []
             for _ in range(arguments.repeats):
-                here.append(wall_time(float("inf"), command))
-                workers.append(wall_time(0.0, command))
+                here.append(wall_time("here", command))
+                workers.append(wall_time("workers", command))
             ratio = statistics.median(w / h for w, h in zip(workers, here, strict=True))
             print(
                 f"  {name}, {duration:g} s: references here {statistics.median(here):5.1f} s, "

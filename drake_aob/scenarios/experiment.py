@@ -29,6 +29,7 @@ from __future__ import annotations
 import copy
 import gc
 import math
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -534,18 +535,21 @@ def simulate_text(text: str) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], 
 
 #: Simulated seconds of reference runs (their duration times their number) from which
 #: ``run_experiment(parallel=True)`` sends them to worker processes. A worker starts as a fresh
-#: interpreter that imports the simulation modules (seconds of start-up, on the core the
-#: scenario's own run needs on a 2-core machine), and a reference costs about what the
-#: scenario's run costs: below this, running them here after it finishes sooner
-#: (``benchmarks/bench_references.py`` times both ways).
-PARALLEL_REFERENCES_MIN_SECONDS = 120.0
+#: interpreter that imports the simulation modules (seconds of start-up), and a reference costs
+#: about what the scenario's own run costs: below this, running them here after it finishes
+#: sooner (``benchmarks/bench_references.py`` times both ways; the results are the same).
+PARALLEL_REFERENCES_MIN_SECONDS = 30.0
 
 
 def references_in_workers(references: dict[str, Scenario]) -> bool:
     """Whether ``run_experiment(parallel=True)`` runs these reference scenarios in worker
-    processes (see :data:`PARALLEL_REFERENCES_MIN_SECONDS`)."""
+    processes: when they are long enough to pay for starting them
+    (:data:`PARALLEL_REFERENCES_MIN_SECONDS`) and a core is free for them (the load average
+    at least one below the core count: on busy cores a worker only adds its start-up)."""
     simulated = sum(reference.duration for reference in references.values())
-    return bool(references) and simulated >= PARALLEL_REFERENCES_MIN_SECONDS
+    if not references or simulated < PARALLEL_REFERENCES_MIN_SECONDS:
+        return False
+    return (os.cpu_count() or 1) - os.getloadavg()[0] >= 1.0
 
 
 def run_experiment(

@@ -78,14 +78,18 @@ def test_moving_tissue_runs_give_a_compensation_ratio_and_breathing_the_better_o
     assert ratios["breathing"] > 0.9 > ratios["heart"]
 
 
-def test_references_go_to_workers_only_when_long_enough_to_pay_for_them():
+def test_references_go_to_workers_only_when_long_enough_and_a_core_is_free(monkeypatch):
     threshold = experiment.PARALLEL_REFERENCES_MIN_SECONDS
     one = {"uncontrolled": short("breathing", threshold / 2, 1.0)}
     two = {"uncontrolled": short("heart", threshold / 2, 1.0), "paper_aob": preset("heart")}
     two["paper_aob"].duration = threshold / 2
+    monkeypatch.setattr(experiment.os, "cpu_count", lambda: 2)
+    monkeypatch.setattr(experiment.os, "getloadavg", lambda: (0.9, 0.9, 0.9))
     assert not references_in_workers({})
     assert not references_in_workers(one)
     assert references_in_workers(two)
+    monkeypatch.setattr(experiment.os, "getloadavg", lambda: (1.1, 0.9, 0.9))
+    assert not references_in_workers(two)
 
 
 def test_short_references_run_here_with_parallel_asked_for(monkeypatch):
@@ -103,7 +107,7 @@ def test_references_in_workers_give_the_figures_run_here(monkeypatch):
     # Two references: the uncontrolled one and the paper's AOB.
     scenario = apply_controller(short("heart", 2.0, 1.0), "aob_periodic")
     here = run_experiment(scenario).metrics
-    monkeypatch.setattr(experiment, "PARALLEL_REFERENCES_MIN_SECONDS", 0.0)
+    monkeypatch.setattr(experiment, "references_in_workers", lambda references: True)
     assert _figures(run_experiment(scenario, parallel=True).metrics) == _figures(here)
 
 
