@@ -58,7 +58,8 @@ CALLBACKS = {
     disturbance.DisturbanceSource: ["_calc_surface_state"],
     force_sensor.ForceSensor: ["_calc_measured_force"],
     operational_space.OperationalSpaceController: ["_update_torque", "_calc_joint_torque"],
-    aob_controller.AobForceController: ["_update", "_calc_control"],
+    # The re-design for a new beta estimate (a pole placement), inside either station's update.
+    aob_controller.AobForceController: ["_update", "_calc_control", "redesign_sample"],
     stiffness_estimator.StiffnessEstimatorSystem: ["_update", "_calc_estimate"],
     compiled_controller.CompiledController: ["_update"],
 }
