@@ -30,14 +30,6 @@ from drake_aob.systems.arm import TOOL_TIP_FRAME, ArmKinematics
 from drake_aob.tissue.contact import unilateral_contact
 from drake_aob.tissue.models import Fractional, TissueModel
 
-#: Output blocks of the symbolic system, in order: name and size.
-OUTPUTS = (
-    ("contact_force", 1),
-    ("generalized_contact_force", 3),
-    ("tool_tip_state", 6),
-    ("deformation", 1),
-)
-
 
 def _contact_law(model: TissueModel, state, penetration, rate) -> tuple:
     """``(force, state derivative, deformation)`` of the unilateral law as Expressions of the
@@ -49,6 +41,32 @@ def _contact_law(model: TissueModel, state, penetration, rate) -> tuple:
     if not model.num_states:
         derivative = [0.0 * state[0]]
     return force, derivative, deformation
+
+
+def _law_system(model: TissueModel, tip, height, rate) -> SymbolicVectorSystem:
+    """The unilateral law as a symbolic system: input ``[tip; z_s; z_s']`` (the tool tip's
+    variables ``tip``, of which ``height`` and ``rate`` are its z and z', m and m/s; the
+    surface's height and rate), output ``[f (N); deformation (m)]``, the model's state."""
+    surface_state = MakeVectorVariable(2, "s")
+    state = MakeVectorVariable(max(model.num_states, 1), "w")
+    force, derivative, deformation = _contact_law(
+        model, state, surface_state[0] - height, surface_state[1] - rate
+    )
+    return SymbolicVectorSystem(
+        state=state,
+        input=np.concatenate([tip, surface_state]),
+        dynamics=np.asarray(derivative),
+        output=[force, deformation],
+    )
+
+
+def _kinematics_system(arm_state, outputs: list, placeholder: str) -> SymbolicVectorSystem:
+    """Expressions of the arm state as a symbolic system, with one constant placeholder state
+    (a symbolic system without state aborts in a diagram with continuous state, pydrake 1.51)."""
+    constant = MakeVectorVariable(1, placeholder)
+    return SymbolicVectorSystem(
+        state=constant, input=arm_state, dynamics=[0.0 * constant[0]], output=outputs
+    )
 
 
 class ToolTipSampler(LeafSystem):
@@ -115,12 +133,19 @@ class SymbolicTissueContact(Diagram):
     """The contact of :class:`~drake_aob.systems.tissue_contact.TissueContactForce`, in C++.
 
     A ``SymbolicVectorSystem`` whose state is the model's and whose dynamics and output are
-    the unilateral contact law, fed the inputs through a ``Multiplexer``; its outputs leave
-    through a ``Demultiplexer`` with the same names.
+    the unilateral contact law on the tool tip's height and its rate, fed through a
+    ``Multiplexer``; its outputs leave through a ``Demultiplexer`` with the same names, and the
+    generalized force ``J_z^T f`` is a ``LinearTransformDensity`` (Drake's matrix-times-vector
+    with the matrix an input).
 
-    Without a ``sample_period`` the law's input is the arm state, and the tool-tip kinematics are
-    the plant's as expressions in it: exact, for the 3-DOF arm (a 7-DOF arm's cost milliseconds an
-    evaluation: ``docs/results.md``, Benchmarks). With one, a :class:`ToolTipSampler` (Python, once
+    Without a ``sample_period`` the tool-tip kinematics are the plant's as expressions in the arm
+    state: exact, for the 3-DOF arm (a 7-DOF arm's cost milliseconds an evaluation:
+    ``docs/results.md``, Benchmarks). Drake evaluates a symbolic system's outputs together and
+    each expression anew wherever it appears, so the kinematics are two systems of their own: the
+    height, its rate and ``J_z``, which every integrator stage needs, and the tool tip's whole
+    state, which only its readers need (the controller and the loggers, once a period); the law
+    then sees the height and its rate as inputs instead of repeating their expressions in each
+    of its own. With a ``sample_period``, a :class:`ToolTipSampler` (Python, once
     a period) samples the tool tip's position p_s and translational Jacobian J at q_s, and each
     integrator stage runs, in C++ only, ``[p; v] = [p_s + J (q - q_s); J v]`` (a
     ``LinearTransformDensity``, Drake's matrix-times-vector with the matrix an input), the law on
@@ -136,7 +161,8 @@ class SymbolicTissueContact(Diagram):
     State:         continuous, the model's state; for a stateless law (elastic,
                    Kelvin-Voigt, Hunt-Crossley) one constant placeholder: a symbolic system
                    without state aborts in a diagram with continuous state (pydrake 1.51).
-                   With a ``sample_period``, also the sampler's discrete state.
+                   Without a ``sample_period``, then one constant placeholder for each of the
+                   two kinematics systems; with one, the sampler's discrete state.
 
     Args:
         plant: the finalized arm plant (float), with three velocities unless
@@ -158,14 +184,16 @@ class SymbolicTissueContact(Diagram):
                 "3 for the exact symbolic kinematics (more with a sample_period)",
             )
         self.model = model
+        self._placeholders = 0
         if sample_period is not None:
             self._build_sampled(plant, model, sample_period)
             return
-        num_states = plant.num_multibody_states()
-        arm_state = MakeVectorVariable(num_states, "x")
-        surface_state = MakeVectorVariable(2, "s")
-        state = MakeVectorVariable(max(model.num_states, 1), "w")
+        self._build_exact(plant, model)
 
+    def _build_exact(self, plant: MultibodyPlant, model: TissueModel) -> None:
+        """The contact on the plant's kinematics as expressions (see the class)."""
+        n = plant.num_velocities()
+        arm_state = MakeVectorVariable(plant.num_multibody_states(), "x")
         # numpy's object-array products of Expressions raise spurious 'invalid value' warnings.
         with np.errstate(invalid="ignore"):
             symbolic_plant = plant.ToSymbolic()
@@ -179,44 +207,47 @@ class SymbolicTissueContact(Diagram):
                 context, JacobianWrtVariable.kV, frame, origin, world, world
             )
             v_WEo_W = jacobian @ arm_state[plant.num_positions() :]
-            force, derivative, deformation = _contact_law(
-                model, state, surface_state[0] - p_WoEo_W[2], surface_state[1] - v_WEo_W[2]
-            )
-            output = np.concatenate(
-                [[force], jacobian[2] * force, p_WoEo_W, v_WEo_W, [deformation]]
-            )
-
         builder = DiagramBuilder()
-        inputs = builder.AddNamedSystem("contact_inputs", Multiplexer([num_states, 2]))
-        law = builder.AddNamedSystem(
+        add, connect = builder.AddNamedSystem, builder.Connect
+        # Added first: the model's state leads the Diagram's continuous state.
+        tip_along_z = MakeVectorVariable(2, "e")  # [z; z'] of the tool tip
+        law = add(
             "symbolic_contact_law",
-            SymbolicVectorSystem(
-                state=state,
-                input=np.concatenate([arm_state, surface_state]),
-                dynamics=np.asarray(derivative),
-                output=output,
-            ),
+            _law_system(model, tip_along_z, tip_along_z[0], tip_along_z[1]),
         )
-        sizes = [size for _, size in OUTPUTS]
-        outputs = builder.AddNamedSystem("contact_outputs", Demultiplexer(sizes))
-        builder.Connect(inputs.get_output_port(), law.get_input_port())
-        builder.Connect(law.get_output_port(), outputs.get_input_port())
-        builder.ExportInput(inputs.get_input_port(0), "arm_state")
+        along_z = add(
+            "tool_tip_along_z",
+            _kinematics_system(arm_state, [p_WoEo_W[2], v_WEo_W[2], *jacobian[2]], "k"),
+        )
+        tip = add("tool_tip", _kinematics_system(arm_state, [*p_WoEo_W, *v_WEo_W], "h"))
+        parts = add("tool_tip_along_z_parts", Demultiplexer([2, n]))
+        connect(along_z.get_output_port(), parts.get_input_port())
+        inputs = add("contact_inputs", Multiplexer([2, 2]))
+        connect(parts.get_output_port(0), inputs.get_input_port(0))
+        connect(inputs.get_output_port(), law.get_input_port())
+        outputs = add("contact_outputs", Demultiplexer([1, 1]))
+        connect(law.get_output_port(), outputs.get_input_port())
+        # The distribution is unused: only w_out = A w_in is evaluated.
+        generalized = add(
+            "generalized_force", LinearTransformDensity(RandomDistribution.kGaussian, 1, n)
+        )
+        connect(parts.get_output_port(1), generalized.get_input_port_A())
+        connect(outputs.get_output_port(0), generalized.get_input_port_w_in())
+        builder.ExportInput(along_z.get_input_port(), "arm_state")
+        builder.ConnectInput("arm_state", tip.get_input_port())
         builder.ExportInput(inputs.get_input_port(1), "surface_state")
-        for index, (name, _) in enumerate(OUTPUTS):
-            builder.ExportOutput(outputs.get_output_port(index), name)
+        builder.ExportOutput(outputs.get_output_port(0), "contact_force")
+        builder.ExportOutput(generalized.get_output_port_w_out(), "generalized_contact_force")
+        builder.ExportOutput(tip.get_output_port(), "tool_tip_state")
+        builder.ExportOutput(outputs.get_output_port(1), "deformation")
         builder.BuildInto(self)
         self.set_name("tissue_contact")
+        self._placeholders = 2  # the kinematics systems' states, after the model's
 
     def _build_sampled(self, plant: MultibodyPlant, model: TissueModel, period: float) -> None:
         """The contact on the kinematics sampled every ``period`` s (see the class)."""
         n = plant.num_velocities()
         tip_state = MakeVectorVariable(6, "e")  # [p_WoEo_W; v_WEo_W]
-        surface_state = MakeVectorVariable(2, "s")
-        state = MakeVectorVariable(max(model.num_states, 1), "w")
-        force, derivative, deformation = _contact_law(
-            model, state, surface_state[0] - tip_state[2], surface_state[1] - tip_state[5]
-        )
         builder = DiagramBuilder()
         add, connect = builder.AddNamedSystem, builder.Connect
         sampler = add("tool_tip_sampler", ToolTipSampler(plant, period))
@@ -228,15 +259,7 @@ class SymbolicTissueContact(Diagram):
         connect(maps.get_output_port(1), tip.get_input_port_b())
         inputs = add("contact_inputs", Multiplexer([6, 2]))
         connect(tip.get_output_port_w_out(), inputs.get_input_port(0))
-        law = add(
-            "symbolic_contact_law",
-            SymbolicVectorSystem(
-                state=state,
-                input=np.concatenate([tip_state, surface_state]),
-                dynamics=np.asarray(derivative),
-                output=[force, deformation],
-            ),
-        )
+        law = add("symbolic_contact_law", _law_system(model, tip_state, tip_state[2], tip_state[5]))
         connect(inputs.get_output_port(), law.get_input_port())
         outputs = add("contact_outputs", Demultiplexer([1, 1]))
         connect(law.get_output_port(), outputs.get_input_port())
@@ -256,5 +279,7 @@ class SymbolicTissueContact(Diagram):
         self.set_name("tissue_contact")
 
     def initial_state(self, deformation: float = 0.0) -> np.ndarray:
-        """The tissue state at rest under a held ``deformation`` (m) (the placeholder: 0)."""
-        return np.asarray(self.model.rest_state(deformation) or [0.0], dtype=float)
+        """The continuous state at rest under a held ``deformation`` (m): the tissue's (a
+        stateless law's placeholder: 0), then the kinematics systems' placeholders (0)."""
+        tissue = self.model.rest_state(deformation) or [0.0]
+        return np.asarray([*tissue, *[0.0] * self._placeholders], dtype=float)

@@ -52,12 +52,14 @@ def arm():
 
 
 def contact_outputs(system, arm_state, surface_state, tissue_state) -> np.ndarray:
-    """The outputs and the tissue state's derivative (a stateless law's placeholder: none)."""
+    """The outputs and the tissue state's derivative (the placeholders' states: zero)."""
     context = system.CreateDefaultContext()
     system.GetInputPort("arm_state").FixValue(context, arm_state)
     system.GetInputPort("surface_state").FixValue(context, surface_state)
     if system.num_continuous_states():
-        context.SetContinuousState(tissue_state if len(tissue_state) else [0.0])
+        state = np.zeros(system.num_continuous_states())
+        state[: len(tissue_state)] = tissue_state
+        context.SetContinuousState(state)
     outputs = [system.GetOutputPort(name).Eval(context) for name in CONTACT_OUTPUTS]
     derivative = system.EvalTimeDerivatives(context).CopyToVector()[: len(tissue_state)]
     return np.concatenate([*outputs, derivative])
@@ -77,7 +79,8 @@ def contact_outputs(system, arm_state, surface_state, tissue_state) -> np.ndarra
 )
 def test_symbolic_contact_is_the_python_contact_on_and_off_the_tissue(arm, model):
     symbolic, reference = SymbolicTissueContact(arm, model), TissueContactForce(arm, model)
-    assert symbolic.num_continuous_states() == max(model.num_states, 1)
+    # The model's state (a stateless law's placeholder), then the kinematics' two placeholders.
+    assert symbolic.num_continuous_states() == max(model.num_states, 1) + 2
     rng = np.random.default_rng(0)
     touching = 0
     for _ in range(40):
@@ -118,15 +121,15 @@ def test_symbolic_contact_ports_and_refusals(arm):
         "deformation": 1,
     }
     # A C++ diagram: it converts to AutoDiffXd (Drake's linearisation).
-    assert system.ToAutoDiffXd().num_continuous_states() == 1
+    assert system.ToAutoDiffXd().num_continuous_states() == 3
     fractional = Fractional(G=150.0, memory_length=0.05)
     assert not supports_symbolic_contact(fractional)
     with pytest.raises(InvalidParameterError, match="model"):
         SymbolicTissueContact(arm, fractional)
-    # A stateless law carries one constant placeholder state.
+    # A stateless law carries one constant placeholder state, as the kinematics do.
     stateless = SymbolicTissueContact(arm, HuntCrossley(k=1000.0, lam=0.0))
-    assert stateless.num_continuous_states() == 1
-    np.testing.assert_array_equal(stateless.initial_state(0.003), [0.0])
+    assert stateless.num_continuous_states() == 3
+    np.testing.assert_array_equal(stateless.initial_state(0.003), [0.0, 0.0, 0.0])
 
 
 @pytest.fixture(scope="module")
