@@ -46,6 +46,7 @@ from drake_aob.design.active_observer import (
 )
 from drake_aob.design.plant import ContactPlant
 from drake_aob.errors import InvalidParameterError, require_positive
+from drake_aob.kernels import periodic as periodic_kernel
 
 FloatArray = NDArray[np.float64]
 
@@ -151,19 +152,56 @@ def periodic_disturbance(
     return DisturbanceModel(block_diag(*blocks), output, block_diag(*covariances), layout)
 
 
+def periodic_parameters(
+    design: ActiveObserverDesign,
+    *,
+    gain_tolerance: float = 0.0,
+    boost_threshold: float = 0.0,
+    boost_duration: float = 0.0,
+    rate_limits: Sequence[tuple[float, float]] = ((0.0, math.inf), (0.0, math.inf)),
+) -> FloatArray:
+    """The parameter vector of the periodic kernels (:mod:`drake_aob.kernels.periodic`) of
+    the periodic ``design``: its oscillators, and a re-tune policy's tolerances (relative),
+    boost duration (s) and rate limits (Hz, one ``(low, high)`` per rate of
+    :data:`RATE_SOURCES`)."""
+    layout: HarmonicLayout | None = design.disturbance.layout
+    if layout is None:
+        raise InvalidParameterError("design", "random-walk AOB", "a periodic AOB design")
+    if len(rate_limits) != len(RATE_SOURCES):
+        raise InvalidParameterError(
+            "rate_limits", rate_limits, f"one (low, high) per rate of {RATE_SOURCES}"
+        )
+    return np.concatenate(
+        [
+            [
+                gain_tolerance,
+                boost_threshold,
+                boost_duration,
+                design.plant.velocity_gain,
+                design.plant.sample_period,
+                design.plant.discrete.num_states + 1,
+                layout.num_oscillators,
+            ],
+            np.ravel(np.asarray(rate_limits, dtype=float)),
+            [RATE_SOURCES.index(source) for source in layout.sources],
+            layout.harmonics,
+        ]
+    ).astype(float)
+
+
+def _rates_vector(rates: Mapping[str, float]) -> FloatArray:
+    return np.array([rates[source] for source in RATE_SOURCES], dtype=float)
+
+
 def periodic_transition(design: ActiveObserverDesign, rates: Mapping[str, float]) -> FloatArray:
-    """``Phi_a`` of ``design`` with its oscillators turned at ``rates`` (a new array)."""
-    layout: HarmonicLayout = design.disturbance.layout
-    Phi_a = np.array(design.Phi_a)
-    angles = 2 * math.pi * design.plant.sample_period * layout.frequencies(rates)
-    cosines, sines = np.cos(angles), np.sin(angles)
-    # The oscillators' 2x2 blocks on the diagonal, all at once.
-    rows = design.plant.discrete.num_states + 1 + 2 * np.arange(layout.num_oscillators)
-    Phi_a[rows, rows] = cosines
-    Phi_a[rows, rows + 1] = -sines
-    Phi_a[rows + 1, rows] = sines
-    Phi_a[rows + 1, rows + 1] = cosines
-    return Phi_a
+    """``Phi_a`` of ``design`` with its oscillators turned at ``rates`` (a new array;
+    :func:`~drake_aob.kernels.periodic.turned_transition`)."""
+    Phi_a = np.ascontiguousarray(design.Phi_a, dtype=float)
+    transition = np.empty_like(Phi_a)
+    periodic_kernel.turned_transition(
+        periodic_parameters(design), Phi_a, _rates_vector(rates), transition
+    )
+    return transition
 
 
 def design_periodic_aob(
@@ -397,16 +435,11 @@ def carry_oscillators(
     the surface motion ``z``: phasor ``D = (-w^2 + j kv w) Z``. When the rate changes and the
     surface keeps its displacement ``Z``, the phasor becomes ``D (-w1^2 + j kv w1) /
     (-w0^2 + j kv w0)``: larger and advanced for a faster beat. Applying that at the change lets
-    the re-tuned AOB cancel the new motion at once instead of re-learning it.
+    the re-tuned AOB cancel the new motion at once instead of re-learning it
+    (:func:`~drake_aob.kernels.periodic.carry_oscillators`).
     """
-    layout: HarmonicLayout = design.disturbance.layout
     carried = np.array(estimate, dtype=float)
-    kv = design.plant.velocity_gain
-    first = design.plant.discrete.num_states + 1
-    w0 = 2 * math.pi * layout.frequencies(old_rates)
-    w1 = 2 * math.pi * layout.frequencies(new_rates)
-    ratio = (-w1 * w1 + 1j * kv * w1) / (-w0 * w0 + 1j * kv * w0)
-    end = first + 2 * layout.num_oscillators
-    phasors = (carried[first:end:2] + 1j * carried[first + 1 : end : 2]) * ratio
-    carried[first:end:2], carried[first + 1 : end : 2] = phasors.real, phasors.imag
+    periodic_kernel.carry_oscillators(
+        periodic_parameters(design), carried, _rates_vector(old_rates), _rates_vector(new_rates)
+    )
     return carried

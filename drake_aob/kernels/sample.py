@@ -30,7 +30,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from drake_aob.kernels.aob import NUM_AUGMENTED, NUM_PLANT, active_state, aob_step, force_prediction
+from drake_aob.kernels.aob import (
+    NUM_AUGMENTED,
+    NUM_PLANT,
+    active_state,
+    aob_step,
+    force_prediction,
+    resting_estimate,
+)
 from drake_aob.kernels.arm import spatial_terms
 from drake_aob.kernels.feedforward import FEEDFORWARD, SURFACE, feedforward_sample
 from drake_aob.kernels.jit import kernel
@@ -41,6 +48,7 @@ from drake_aob.kernels.operational_space import (
     held_redundant_law,
     held_torque,
 )
+from drake_aob.kernels.periodic import periodic_step
 from drake_aob.kernels.safety import (
     ENGAGED,
     FAULT,
@@ -100,6 +108,9 @@ def command_torque(
 def controllers_sample(
     supervisor_parameters,
     aob_parameters,
+    periodic,
+    step_parameters,
+    rates,
     feedforward_parameters,
     estimator_parameters,
     law_parameters,
@@ -128,7 +139,12 @@ def controllers_sample(
     ``[p_WoEo_W; v_WEo_W]`` (m, m/s) the supervisor, the feed-forward and the estimator read,
     the desired force (N), the arm's terms at the arm state. ``estimator_parameters``: the
     estimator kernel's (:mod:`~drake_aob.kernels.stiffness`) followed by the tool tip's
-    height at first contact (m), from which the deformation is measured.
+    height at first contact (m), from which the deformation is measured. A periodic AOB
+    (``periodic``: the periodic kernels' parameters, :mod:`~drake_aob.kernels.periodic`;
+    size 0: the AOB is not periodic) steps with ``step_parameters`` (the AOB kernels' of
+    the design whose Kalman gain is in use) at ``rates``
+    (:func:`~drake_aob.kernels.periodic.periodic_step`'s); its force prediction and its rest
+    are of ``aob_parameters`` (the design of the tissue in use), as are the plain AOB's step.
 
     Returns ``(held, safe, applied, in_contact)``: False where the law's terms are singular
     (``new_state`` then undefined), the safe force (N) every controller read, the control the
@@ -164,7 +180,13 @@ def controllers_sample(
     held = np.empty(n)
     applied = held_torque(law, n, axis, held) - feedforward_before
     in_contact = mode in (ENGAGED, HOLD)
-    aob_step(aob_parameters, aob, safe, desired_force, applied, in_contact, new_aob)
+    if periodic.shape[0] > 0:
+        periodic_step(step_parameters, periodic, aob, rates, safe, desired_force, applied, new_aob)
+        if not in_contact:
+            resting_estimate(aob_parameters, safe, applied, new_aob)
+            new_aob[int(aob_parameters[NUM_AUGMENTED])] = applied
+    else:
+        aob_step(aob_parameters, aob, safe, desired_force, applied, in_contact, new_aob)
     if feedforward_parameters.shape[0] > 0:
         feedforward_sample(feedforward_parameters, feedforward, safe, -tool_tip[2], new_feedforward)
     if estimator_parameters.shape[0] > 0:
@@ -232,6 +254,9 @@ def control_sample(
     held_ok, _, _, _ = controllers_sample(
         supervisor_parameters,
         aob_parameters,
+        no_estimator,
+        aob_parameters,
+        no_estimator,
         feedforward_parameters,
         no_estimator,
         law_parameters,
@@ -495,6 +520,9 @@ def station_outputs(
 def station_sample(
     supervisor_parameters,
     aob_parameters,
+    periodic,
+    step_parameters,
+    rates,
     feedforward_parameters,
     estimator_parameters,
     law_parameters,
@@ -528,7 +556,8 @@ def station_sample(
 ):
     """One sample of ``simulate``'s controller station at ``now`` (s): the arm's terms by the
     arm kernel (:func:`law_terms`, its arguments from ``topology`` to
-    ``Jdot_v_translational``), :func:`controllers_sample`, then :func:`station_outputs` of the
+    ``Jdot_v_translational``), :func:`controllers_sample` (``periodic`` to ``rates``: its
+    periodic AOB's; size 0 for another), then :func:`station_outputs` of the
     states after it, into ``new_state``. ``inputs``: ``[q; v]`` (rad, rad/s), the force the
     sensor measured (N), the tool tip ``[p_WoEo_W; v_WEo_W]`` (m, m/s) the plant gives, the
     desired force (N). ``state`` and ``new_state``: the systems' states at a
@@ -566,6 +595,9 @@ def station_sample(
     result = controllers_sample(
         supervisor_parameters,
         aob_parameters,
+        periodic,
+        step_parameters,
+        rates,
         feedforward_parameters,
         estimator_parameters,
         law_parameters,

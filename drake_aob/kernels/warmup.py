@@ -20,6 +20,7 @@ from drake_aob.kernels import (
     feedforward,
     linalg,
     operational_space,
+    periodic,
     safety,
     sample,
     stiffness,
@@ -85,6 +86,14 @@ def _calls() -> list[tuple[str, object, tuple]]:
     estimator_state = _vector(stiffness.NUM_STATES)
     station_layout = np.array([*layout[:-1], layout[-1], layout[-1] + stiffness.NUM_STATES])
     station_state = _vector(station_layout[-1] + n + 16)
+    # A periodic AOB of one oscillator (n 6: the plant's 3, the walk, the oscillator's 2).
+    periodic_parameters = np.zeros(periodic.parameter_size(1))
+    periodic_parameters[periodic.FIRST_OSCILLATOR] = 4
+    periodic_parameters[periodic.NUM_OSCILLATORS] = 1
+    periodic_aob = _aob_parameters(6)
+    periodic_state = _vector(6 + 2 + periodic.NUM_RETUNE_STATES)
+    rates = _vector(periodic.NUM_RATES + periodic.NUM_RETUNED)
+    no_periodic = _vector(0)
     return [
         ("watchdog_step", watchdog.watchdog_step, (_vector(8), T, T, T, 5e-3, _vector(8))),
         ("passed_force", watchdog.passed_force, (_vector(8), 1.0, 0.0)),
@@ -117,6 +126,35 @@ def _calls() -> list[tuple[str, object, tuple]]:
             "aob_step",
             aob.aob_step,
             (aob_parameters, aob_state, 1.0, 2.0, math.nan, True, _vector(6)),
+        ),
+        (
+            "retune_decision",
+            periodic.retune_decision,
+            (periodic_parameters, periodic_state, T, rates, rates[periodic.NUM_RATES :]),
+        ),
+        (
+            "periodic_step",
+            periodic.periodic_step,
+            (
+                periodic_aob,
+                periodic_parameters,
+                periodic_state,
+                rates,
+                1.0,
+                2.0,
+                math.nan,
+                _vector(periodic_state.size),
+            ),
+        ),
+        (
+            "carry_oscillators",
+            periodic.carry_oscillators,
+            (periodic_parameters, _vector(6), rates, rates),
+        ),
+        (
+            "turned_transition",
+            periodic.turned_transition,
+            (periodic_parameters, np.eye(6), rates, np.eye(6)),
         ),
         ("predicted_with", aob.predicted_with, (0.0, math.nan)),
         ("resting_estimate", aob.resting_estimate, (aob_parameters, 1.0, 0.0, _vector(6))),
@@ -261,6 +299,9 @@ def _calls() -> list[tuple[str, object, tuple]]:
             (
                 supervisor_parameters,
                 aob_parameters,
+                no_periodic,
+                aob_parameters,
+                no_periodic,
                 feedforward_parameters,
                 estimator_parameters,
                 law7,

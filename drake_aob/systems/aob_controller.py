@@ -15,16 +15,14 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 from drake_aob.design.active_observer import (
     ActiveObserverDesign,
     aob_parameters,
-    aob_update,
     bumpless_estimate,
     carried_estimate,
 )
 from drake_aob.design.adaptation import AdaptedDesigns, tissue_key
 from drake_aob.design.periodic import (
     RATE_SOURCES,
-    carry_oscillators,
     design_rates,
-    periodic_transition,
+    periodic_parameters,
     retuned_disturbance,
 )
 from drake_aob.errors import (
@@ -34,6 +32,7 @@ from drake_aob.errors import (
     require_positive,
 )
 from drake_aob.kernels import aob as kernel
+from drake_aob.kernels import periodic as periodic_kernel
 from drake_aob.kernels.jit import python_source
 from drake_aob.tissue.models import KelvinBoltzmann
 
@@ -98,6 +97,17 @@ class RetunePolicy:
         require_non_negative("retune gain_tolerance", self.gain_tolerance)
         require_positive("retune boost_factor", self.boost_factor)
         require_non_negative("retune boost_duration", self.boost_duration, "s")
+
+    def parameters(self, design: ActiveObserverDesign) -> np.ndarray:
+        """The parameter vector of the periodic kernels (:mod:`drake_aob.kernels.periodic`)
+        of this policy on the periodic ``design``."""
+        return periodic_parameters(
+            design,
+            gain_tolerance=self.gain_tolerance,
+            boost_threshold=self.boost_threshold,
+            boost_duration=self.boost_duration,
+            rate_limits=self.rate_limits,
+        )
 
 
 # float and AutoDiffXd only: the arithmetic is not symbolic (Expression is not offered).
@@ -229,8 +239,8 @@ def AobForceController_(T):
                 # [rates of the Kalman gain in use; rates the oscillators turn at]
                 rates = design_rates(design)
                 initial += [rates[source] for source in RATE_SOURCES] * 2 + [-1.0]
-                # (design, rates, transition) of the oscillators turned at rates held a sample.
-                self._turned = (None, None, None)
+                #: The periodic kernels' parameters (:meth:`RetunePolicy.parameters`).
+                self.retune_parameters = retune.parameters(design)
             # Where the alpha and gamma in use are (beta is at n + 1), with adaptation.
             self._alpha_gamma = None
             if adaptation is not None:
@@ -374,62 +384,52 @@ def AobForceController_(T):
             )
 
         def _periodic_update(self, time, rate_inputs, state, new, y, r, applied):
-            n, count = self._n, len(RATE_SOURCES)
-            gains, turns, boost = (
-                slice(n + 2, n + 2 + count),
-                slice(n + 2 + count, n + 2 + 2 * count),
-                n + 2 + 2 * count,
-            )
-            new[:] = state
-            rates = {}
-            for source, rate, (low, high) in zip(
-                RATE_SOURCES, rate_inputs, self.retune.rate_limits, strict=True
-            ):
-                rates[source] = min(max(rate, low), high)
-            gain_rates = state[gains]
-            if round(time / self._period) % self._retune_every == 0:
-                drift = max(
-                    abs(rates[s] / g - 1.0) for s, g in zip(RATE_SOURCES, gain_rates, strict=True)
-                )
-                if drift > self.retune.gain_tolerance:
-                    gain_rates = np.array([rates[s] for s in RATE_SOURCES])
-                    new[gains] = gain_rates
-                if drift > self.retune.boost_threshold:
-                    new[boost] = time + self.retune.boost_duration
-            key = (
-                self._tissue_of(state),
-                tuple(float(g) for g in gain_rates),
-                bool(time < new[boost]),
-            )
-            design = self._cached_design(*key)
-            estimate = state[:n]
-            turning = dict(zip(RATE_SOURCES, state[turns], strict=True))
-            held = all(rates[s] == turning[s] for s in RATE_SOURCES)
-            if not held:
-                estimate = carry_oscillators(design, estimate, turning, rates)
-                new[turns] = [rates[s] for s in RATE_SOURCES]
-            now = tuple(rates[s] for s in RATE_SOURCES)
-            if now == key[1]:
-                transition = None  # the oscillators turn at the gain's rates: the design's own
-            elif held:
-                # The rates held since the last sample: the oscillators turned at them, once
-                # per change of the rates (or of the design).
-                if self._turned[0] is not design or self._turned[1] != now:
-                    self._turned = (design, now, periodic_transition(design, rates))
-                transition = self._turned[2]
-            else:
-                # The rates have just moved: the design's own transition turned at them.
-                transition = periodic_transition(design, rates)
-            estimate, control = aob_update(
-                design,
-                estimate,
-                kernel.predicted_with(state[n], applied),
+            rates = np.empty(len(RATE_SOURCES) + periodic_kernel.NUM_RETUNED)
+            rates[: len(RATE_SOURCES)] = rate_inputs
+            self.retuned_rates(time, state, rates)
+            periodic_kernel.periodic_step(
+                self.step_parameters(state, time, rates),
+                self.retune_parameters,
+                state,
+                rates,
                 y,
                 r,
-                transition=transition,
+                applied,
+                new,
             )
-            new[:n] = estimate
-            new[n] = control
+
+        def retuned_rates(self, time: float, state, rates) -> None:
+            """The gain's rates (Hz) and the boost's end (s) after the sample at ``time`` of
+            the state ``state`` into ``rates``' entries after the rate inputs (its first
+            :data:`~drake_aob.kernels.periodic.NUM_RATES`): checked every re-tune period
+            (:func:`~drake_aob.kernels.periodic.retune_decision`), the state's between."""
+            retuned = rates[periodic_kernel.NUM_RATES :]
+            if round(time / self._period) % self._retune_every == 0:
+                periodic_kernel.retune_decision(self.retune_parameters, state, time, rates, retuned)
+            else:
+                begin = self._n + 2 + periodic_kernel.GAIN_RATES
+                retuned[: periodic_kernel.NUM_RATES] = state[
+                    begin : begin + periodic_kernel.NUM_RATES
+                ]
+                retuned[-1] = state[self._n + 2 + periodic_kernel.BOOST_END]
+
+        def step_parameters(self, state, time: float, rates) -> np.ndarray:
+            """The AOB kernels' parameters of the design whose Kalman gain the periodic
+            step at ``time`` runs: the tissue in use in ``state``, the gain's rates and the
+            boost of ``rates`` (:meth:`retuned_rates`'s)."""
+            count = periodic_kernel.NUM_RATES
+            return self._cached_step_parameters(
+                self._tissue_of(state),
+                tuple(float(g) for g in rates[count : 2 * count]),
+                bool(time < rates[2 * count]),
+            )
+
+        @functools.lru_cache(maxsize=16)  # noqa: B019
+        def _cached_step_parameters(
+            self, tissue: tuple[float, float, float], rates: tuple[float, ...], boosted: bool
+        ) -> np.ndarray:
+            design = self._cached_design(tissue, rates, boosted)
+            return self.parameters if design is self.design else aob_parameters(design)
 
         def _maybe_redesign(self, estimate, new, reference):
             """At a re-design sample: re-design for the stiffness ``estimate`` if it calls for

@@ -32,7 +32,9 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Context, LeafSystem
 
+from drake_aob.design.periodic import RATE_SOURCES
 from drake_aob.errors import InvalidParameterError, require_finite_signals
+from drake_aob.kernels import periodic as periodic_kernel
 from drake_aob.kernels import sample as kernel
 from drake_aob.kernels.arm import ArmKernel
 from drake_aob.systems.aob_controller import AobForceController
@@ -43,19 +45,32 @@ from drake_aob.systems.stiffness_estimator import StiffnessEstimatorSystem
 
 def compiled_controller_supported(systems: dict[str, Any]) -> bool:
     """Whether :class:`CompiledController` runs the sample of a controller station's
-    ``systems`` (by key, as the station names them): a supervised AOB without re-tuning or
-    adaptation, with or without the feed-forward and the stiffness estimator (beta alone)
-    that re-designs it, and the operational-space law; nothing else."""
+    ``systems`` (by key, as the station names them): a supervised AOB without adaptation,
+    periodic (re-tuned to rates its station's sources give: known, the synthetic heart's
+    own, or tracked on the feed-forward's surface estimate) or not, with or without the
+    feed-forward and the stiffness estimator (beta alone) that re-designs it, and the
+    operational-space law; nothing else (not the rates estimated blind, nor tracked on a
+    surface estimator of their own: both read the safe force within the sample)."""
     aob, estimator = systems.get("aob"), systems.get("estimator")
     feedforward = systems.get("feedforward")
+    rate_systems = set()
+    if isinstance(aob, AobForceController) and aob.retune is not None:
+        rate_systems = (
+            {"heart_rate_source"}
+            if feedforward is None
+            else {
+                "heart_rate_source",
+                "rate_tracker",
+            }
+        )
     return (
         isinstance(aob, AobForceController)
         and systems.get("controller") is aob
         and aob.supervised
         and aob.anti_windup
         and isinstance(systems.get("supervisor"), SafetySupervisor)
-        and set(systems) <= {"osc", "controller", "aob", "supervisor", "feedforward", "estimator"}
-        and aob.retune is None
+        and set(systems)
+        <= {"osc", "controller", "aob", "supervisor", "feedforward", "estimator", *rate_systems}
         and aob.adaptation is None
         and (estimator is None) == (aob.redesign is None)
         and (estimator is None or isinstance(estimator, StiffnessEstimatorSystem))
@@ -64,13 +79,22 @@ def compiled_controller_supported(systems: dict[str, Any]) -> bool:
 
 
 #: What the input port ``inputs`` carries, side by side, by name: the composed station's
-#: inputs of the same names (sizes for n joints).
+#: inputs of the same names (sizes for n joints), then, for a periodic AOB,
+#: :data:`RATE_INPUTS`.
 INPUTS = ("arm_state", "measured_force", "tool_tip_state", "desired_force")
+#: A periodic AOB's rate inputs (Hz), after :data:`INPUTS`: what its rate sources give.
+RATE_INPUTS = tuple(f"{source}_rate" for source in RATE_SOURCES)
 
 
-def input_sizes(num_joints: int) -> list[int]:
-    """The sizes of :data:`INPUTS` on an arm of ``num_joints``."""
-    return [2 * num_joints, 1, 6, 1]
+def input_names(periodic: bool) -> tuple[str, ...]:
+    """The names of the entries of ``inputs``: :data:`INPUTS`, and :data:`RATE_INPUTS` for a
+    ``periodic`` AOB."""
+    return INPUTS + RATE_INPUTS if periodic else INPUTS
+
+
+def input_sizes(num_joints: int, periodic: bool = False) -> list[int]:
+    """The sizes of :func:`input_names` on an arm of ``num_joints``."""
+    return [2 * num_joints, 1, 6, 1] + [1] * len(RATE_INPUTS) * periodic
 
 
 class CompiledController(LeafSystem):
@@ -147,6 +171,13 @@ class CompiledController(LeafSystem):
             np.empty(3),
         )
         self._outputs_of = (feedforward_parameters, estimator_parameters, layout, n)
+        #: Whether the AOB is periodic (re-tuned to the rates of the inputs).
+        self.periodic = self.aob.retune is not None
+        self._periodic_parameters = self.aob.retune_parameters if self.periodic else np.zeros(0)
+        # The rate inputs, then the gain's rates and the boost's end (periodic_step's rates).
+        self._rates = np.zeros(periodic_kernel.NUM_RATES + periodic_kernel.NUM_RETUNED)
+        if not self.periodic:
+            self._rates = np.zeros(0)
         # The AOB's parameters of the beta in use, kept while it holds.
         self._beta_index = self.slices["aob"].start + self.aob.design.num_states + 1
         self._beta_in_use = math.nan
@@ -172,8 +203,11 @@ class CompiledController(LeafSystem):
             begin += size
         #: The signals' names (the station's outputs but the joint torque).
         self.signals = [name for name, _ in sizes]
-        self._inputs = self.DeclareVectorInputPort("inputs", sum(input_sizes(n)))
+        sizes = input_sizes(n, self.periodic)
+        self._inputs = self.DeclareVectorInputPort("inputs", sum(sizes))
         self._arm_state = slice(0, 2 * n)
+        self._desired = sum(input_sizes(n)) - 1
+        self._rate_inputs = slice(self._desired + 1, sum(sizes))
         self.default_state = np.zeros(begin)
         self.default_state[self.outputs["systems"]] = np.concatenate(list(initial.values()))
         group = self.DeclareDiscreteState(self.default_state)
@@ -215,9 +249,21 @@ class CompiledController(LeafSystem):
         state = context.get_discrete_state_vector().CopyToVector()
         inputs = self._inputs.Eval(context)
         new = discrete_state.get_mutable_value()
+        aob_parameters = self._aob_parameters_of(state)
+        step_parameters, rates = aob_parameters, self._rates
+        if self.periodic:
+            # The Kalman gain's design (a Riccati equation on a change: in Python) from the
+            # rates and the re-tune check, as the composed AOB picks it.
+            aob = state[self.slices["aob"]]
+            rates[: periodic_kernel.NUM_RATES] = inputs[self._rate_inputs]
+            self.aob.retuned_rates(now, aob, rates)
+            step_parameters = self.aob.step_parameters(aob, now, rates)
         held, safe, applied, in_contact = kernel.station_sample(
             self.supervisor.parameters,
-            self._aob_parameters_of(state),
+            aob_parameters,
+            self._periodic_parameters,
+            step_parameters,
+            rates,
             *self._fixed,
             state,
             now,
@@ -227,7 +273,7 @@ class CompiledController(LeafSystem):
         if not held:
             # The law's own error, which names the pose.
             self.law.held_law(inputs[self._arm_state], safe)
-        desired = inputs[-1]
+        desired = inputs[self._desired]
         if not (math.isfinite(safe) and math.isfinite(desired)):
             require_finite_signals(now, measured_force=safe, desired_force=desired)
         if self.estimator is None:

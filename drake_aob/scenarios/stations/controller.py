@@ -91,9 +91,9 @@ from drake_aob.systems.aob_controller import AobForceController, RedesignPolicy,
 from drake_aob.systems.arm import start_pose
 from drake_aob.systems.baseline_controllers import ImpedanceForceController, PiForceController
 from drake_aob.systems.compiled_controller import (
-    INPUTS,
     CompiledController,
     compiled_controller_supported,
+    input_names,
     input_sizes,
 )
 from drake_aob.systems.motion_feedforward import SurfaceMotionFeedforward
@@ -209,19 +209,35 @@ def compiled_controller_station(
         return None  # a joint, constraint or force element the arm kernel does not model
     station = StationBuilder("controller_station")
     station.add("compiled_controller", "compiled_controller", system)
-    inputs = station.add(None, "controller_inputs", Multiplexer(input_sizes(system.num_joints)))
-    desired = _apply_reference(station, scenario, options.get("desired_force_input", False))
-    for index, name in enumerate(INPUTS):
-        station.connect(desired if name == "desired_force" else name, inputs.get_input_port(index))
-    station.connect(inputs.get_output_port(), system.get_input_port())
+    inputs = station.add(
+        None, "controller_inputs", Multiplexer(input_sizes(system.num_joints, system.periodic))
+    )
     outputs = list(system.outputs.items())
     split = station.add(
         None, "controller_outputs", Demultiplexer([part.stop - part.start for _, part in outputs])
     )
     station.connect(system.get_output_port(), split.get_input_port())
-    for index, (name, _) in enumerate(outputs):
+    signals = {name: split.get_output_port(index) for index, (name, _) in enumerate(outputs)}
+    sources: dict[str, Source] = {
+        "desired_force": _apply_reference(
+            station, scenario, options.get("desired_force_input", False)
+        )
+    }
+    if system.periodic:
+        # The rate sources, as the composed station has them: their own systems (the
+        # tracker on the feed-forward's surface estimate, an output of the sample's state).
+        motion = options.get("motion")
+        motion = surface_motion(scenario) if motion is None else motion
+        rates = _rate_ports(station, scenario, motion, None, signals.get("surface_estimate"))
+        sources.update(rates)
+        for name, port in rates.items():
+            station.export(name, port)
+    for index, name in enumerate(input_names(system.periodic)):
+        station.connect(sources.get(name, name), inputs.get_input_port(index))
+    station.connect(inputs.get_output_port(), system.get_input_port())
+    for name, port in signals.items():
         if name != "systems":
-            station.export(name, split.get_output_port(index))
+            station.export(name, port)
     return ControllerStation(station.build(), {**parts.systems, **station.systems}, parts.design)
 
 
@@ -492,17 +508,31 @@ def _apply_rates(
 ) -> None:
     """The periodic AOB's respiration and heart rates, from the scenario's rate source; their
     ports become the station's outputs of the same names."""
-    source, aob = scenario.controller.rates, station.systems["aob"]
-    if isinstance(source, TrackedRates):
-        ports = _apply_tracked_rates(station, scenario, motion, force)
-    elif isinstance(source, EstimatedRates):
-        ports = _apply_estimated_rates(station, scenario, motion, force)
-    else:
-        ports = _apply_known_rates(station, scenario, motion, isinstance(source, TrueRates))
+    aob = station.systems["aob"]
+    ports = _rate_ports(station, scenario, motion, force)
     for name in ("respiration_rate", "heart_rate"):
         station.connect(ports[name], aob.GetInputPort(name))
     for name, port in ports.items():
         station.export(name, port)
+
+
+def _rate_ports(
+    station: StationBuilder,
+    scenario: Scenario,
+    motion: SurfaceMotion,
+    force: Source | None,
+    surface: OutputPort | None = None,
+) -> dict[str, OutputPort]:
+    """The scenario's rate source's systems; their outputs by name (``respiration_rate``,
+    ``heart_rate``, Hz, and the tracker's ``rhythms_locked``). ``surface``: the surface
+    estimate the tracker reads (default: the station's feed-forward's, or a surface
+    estimator's of its own on ``force``)."""
+    source = scenario.controller.rates
+    if isinstance(source, TrackedRates):
+        return _apply_tracked_rates(station, scenario, motion, force, surface)
+    if isinstance(source, EstimatedRates):
+        return _apply_estimated_rates(station, scenario, motion, force)
+    return _apply_known_rates(station, scenario, motion, isinstance(source, TrueRates))
 
 
 def _apply_known_rates(
@@ -530,19 +560,24 @@ def _apply_known_rates(
 
 
 def _apply_tracked_rates(
-    station: StationBuilder, scenario: Scenario, motion: SurfaceMotion, force: Source
+    station: StationBuilder,
+    scenario: Scenario,
+    motion: SurfaceMotion,
+    force: Source,
+    surface: OutputPort | None = None,
 ) -> dict[str, OutputPort]:
-    """The rate tracker (``rate_tracker``) on the feed-forward's surface estimate."""
+    """The rate tracker (``rate_tracker``) on the ``surface`` estimate (default: the
+    feed-forward's, or a surface estimator's of its own)."""
     prior = initial_rates(scenario, motion)
-    surface = station.systems.get("feedforward")
     if surface is None:
-        surface = _apply_feedforward(station, scenario, "surface_estimator", force)
+        estimator = station.systems.get("feedforward")
+        if estimator is None:
+            estimator = _apply_feedforward(station, scenario, "surface_estimator", force)
+        surface = estimator.GetOutputPort("surface_estimate")
     tracker = station.add(
         "rate_tracker", "rate_tracker", RateTrackerSystem(prior["respiration"], prior["heart"])
     )
-    station.connect(
-        surface.GetOutputPort("surface_estimate"), tracker.GetInputPort("surface_estimate")
-    )
+    station.connect(surface, tracker.GetInputPort("surface_estimate"))
     return {
         name: tracker.GetOutputPort(name)
         for name in ("respiration_rate", "heart_rate", "rhythms_locked")
