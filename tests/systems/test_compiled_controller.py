@@ -1,6 +1,7 @@
 """The compiled controller station (drake_aob.systems.compiled_controller): which controllers it
 runs, behind which ports, and that the closed loop logs with it what it logs with the composed
-station, supervisor transitions, faults and the estimator's re-designs included."""
+station, supervisor transitions, faults, the estimator's re-designs and the periodic AOB's
+re-tuning included."""
 
 from __future__ import annotations
 
@@ -8,10 +9,11 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from drake_aob.kernels import safety
-from drake_aob.scenarios.controllers import apply_controller
+from drake_aob.kernels import periodic, safety
+from drake_aob.scenarios.controllers import PERIODIC_CONTROLLERS, apply_controller
 from drake_aob.scenarios.experiment import simulate
 from drake_aob.scenarios.scenario import preset
+from drake_aob.scenarios.sections import RATE_SOURCES
 from drake_aob.scenarios.stations import build_closed_loop
 from drake_aob.systems.compiled_controller import CompiledController
 
@@ -127,18 +129,115 @@ def test_the_compiled_station_has_the_composed_stations_ports():
         assert names[0] == names[1], kind
 
 
+def final_aob_state(scenario) -> tuple[np.ndarray, CompiledController]:
+    """The compiled station's AOB state at the end of ``scenario``, and the station."""
+    loop = build_closed_loop(scenario)
+    context = loop.create_context()
+    Simulator(loop.diagram, context).AdvanceTo(scenario.duration)
+    system = loop.systems["compiled_controller"]
+    return system.state_of(system.GetMyContextFromRoot(context), "aob"), system
+
+
+#: The named periodic controllers the compiled station runs (the adaptive one switches tissue
+#: designs: the composed station runs it).
+COMPILED_PERIODIC = tuple(c for c in PERIODIC_CONTROLLERS if c != "aob_feedforward_adaptive")
+
+
+@pytest.mark.parametrize("controller", COMPILED_PERIODIC)
+def test_the_periodic_controllers_log_the_same_with_both_stations(controller):
+    # The heart preset's ECG moves the heart rate every sample: the phasors are carried and
+    # the oscillators turned at rates that are not the gain's.
+    assert_same_logs(*compiled_and_composed(short(apply_controller(preset("heart"), controller))))
+
+
+def rate_step(rates: str, duration: float = 0.45):
+    """The heart with a +20 % heart-rate step at 0.15 s, the periodic AOB on ``rates``."""
+    scenario = short(apply_controller(preset("heart"), "aob_periodic"), duration)
+    scenario.controller.rates = RATE_SOURCES[rates]()
+    scenario.motion.heart_rate_steps = [[0.15, 1.44]]
+    return scenario
+
+
+def test_a_rate_step_recomputes_the_gain_and_boosts_the_same_with_both_stations():
+    # The synthetic heart's own rate steps at once: the next re-tune sample (0.2 s) finds it
+    # 20 % from the gain's rates, recomputes the gain and boosts the oscillators.
+    scenario = rate_step("true")
+    compiled, composed = compiled_and_composed(scenario)
+    assert_same_logs(compiled, composed)
+    aob, system = final_aob_state(scenario)
+    retune = system.aob.design.num_states + 2
+    gains = aob[retune + periodic.GAIN_RATES : retune + periodic.GAIN_RATES + periodic.NUM_RATES]
+    assert gains[1] == pytest.approx(1.44), "the gain recomputed at the new heart rate"
+    assert aob[retune + periodic.BOOST_END] == pytest.approx(0.2 + 1.5), "boosted at 0.2 s"
+    assert aob[retune + periodic.TURNED_RATES + 1] == pytest.approx(1.44), "phasors carried"
+
+
+@pytest.mark.parametrize("rates", ["known", "tracked"])
+def test_the_rate_sources_feed_both_stations_alike(rates):
+    # known: the ECG's beat-to-beat rate across the step; tracked: the rate tracker on the
+    # feed-forward's surface estimate (its prior until its windows fill: a change from the
+    # design's rates at the first sample, carried and re-tuned).
+    scenario = rate_step(rates)
+    if rates == "tracked":
+        apply_controller(scenario, "aob_feedforward")
+        scenario.controller.rates = RATE_SOURCES[rates]()
+    compiled, composed = compiled_and_composed(scenario)
+    assert {"respiration_rate", "heart_rate"} <= set(compiled.signals)
+    assert_same_logs(compiled, composed)
+
+
+@pytest.mark.parametrize("fault", ["spike", "nan", "contact-loss"])
+def test_faults_during_the_periodic_aob_are_the_same_with_both_stations(fault):
+    scenario = short(apply_controller(preset("heart"), "aob_periodic"), 0.6)
+    scenario.faults = [f"{fault}:start=0.2"]
+    compiled, composed = compiled_and_composed(scenario)
+    modes = composed.signals["supervisor_status"][1][0]
+    assert np.any(modes != safety.ENGAGED), "the fault moved the supervisor"
+    assert_same_logs(compiled, composed)
+
+
+def test_the_periodic_aobs_redesigns_for_beta_are_the_same_with_both_stations():
+    scenario = short(apply_controller(preset("heart"), "aob_periodic"), 0.5)
+    scenario.estimator.enabled = True
+    assert_same_logs(*compiled_and_composed(scenario))
+
+
 @pytest.mark.parametrize(
     ("change", "compiled"),
     [
         (lambda s: None, True),
         (lambda s: setattr(s, "implementation", "python"), False),
-        (lambda s: apply_controller(s, "aob_periodic"), False),
+        (lambda s: apply_controller(s, "aob_periodic"), True),
+        (
+            lambda s: setattr(
+                apply_controller(s, "aob_periodic").controller, "rates", RATE_SOURCES["estimated"]()
+            ),
+            False,
+        ),
+        (
+            lambda s: setattr(
+                apply_controller(s, "aob_periodic").controller, "rates", RATE_SOURCES["tracked"]()
+            ),
+            False,
+        ),
+        (lambda s: apply_controller(s, "aob_feedforward_adaptive"), False),
         (lambda s: apply_controller(s, "pi"), False),
         (lambda s: setattr(s.safety, "enabled", False), False),
         (lambda s: setattr(s.estimator, "parameters", "all"), False),
         (lambda s: setattr(s.surface, "friction", 0.1), False),
     ],
-    ids=["aob", "python", "periodic", "pi", "unsupervised", "all-parameters", "3-D surface"],
+    ids=[
+        "aob",
+        "python",
+        "periodic",
+        "periodic-blind",
+        "periodic-tracked-alone",
+        "adaptive",
+        "pi",
+        "unsupervised",
+        "all-parameters",
+        "3-D surface",
+    ],
 )
 def test_one_choice_picks_the_compiled_station_where_it_runs_the_controller(change, compiled):
     scenario = short(preset("heart"))
