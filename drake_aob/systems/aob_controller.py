@@ -122,7 +122,9 @@ def AobForceController_(T):
         a re-design policy it also reads a stiffness estimate and re-designs for it
         (:class:`RedesignPolicy`), shifting the active state so that ``u`` does not jump. A
         periodic design (:mod:`drake_aob.design.periodic`) with a :class:`RetunePolicy` reads
-        the respiration and heart rates and turns its oscillators at them. With ``adaptation``
+        the respiration and heart rates and turns its oscillators at them (the periodic
+        kernels, :mod:`~drake_aob.kernels.periodic`, with the design of the Kalman gain in
+        use chosen in Python). With ``adaptation``
         (:class:`~drake_aob.design.adaptation.AdaptedDesigns`, shared with a
         :class:`~drake_aob.systems.tissue_adaptation.TissueAdaptationSystem`) it reads the
         tissue in use and, when it changes, switches without a bump in ``u`` or in the forces

@@ -11,16 +11,23 @@ updates run (the ones ``run``'s loop runs, :func:`~drake_aob.kernels.sample.cont
 on the values they would read from each other's ports, in the order a Drake update gives them,
 the arm's terms from the arm kernel (:class:`~drake_aob.kernels.arm.ArmKernel`, its
 parameters read from the law's plant). The outputs are the updated states' values, computed by
-the same call; state output ports copy them out in C++. Only a re-design of the AOB for a new
-stiffness estimate (a pole placement, at most once a re-design period) runs in Python,
-:meth:`AobForceController.redesign_sample
-<drake_aob.systems.aob_controller.AobForceController_.redesign_sample>`, as in the composed AOB.
+the same call; state output ports copy them out in C++. Only the designs run in Python, as
+in the composed AOB: a re-design of the AOB for a new stiffness estimate (a pole placement, at
+most once a re-design period), :meth:`AobForceController.redesign_sample
+<drake_aob.systems.aob_controller.AobForceController_.redesign_sample>`, and, for a periodic
+AOB, the choice of the design whose Kalman gain is in use (a Riccati equation when the gain's
+rates or the boost change, cached),
+:meth:`~drake_aob.systems.aob_controller.AobForceController_.retuned_rates` and
+:meth:`~drake_aob.systems.aob_controller.AobForceController_.step_parameters`, before the call;
+the periodic AOB's per-sample arithmetic is the call's
+(:func:`~drake_aob.kernels.periodic.periodic_step`). Its rates come in on ``inputs`` from the
+rate sources' own systems (:data:`RATE_INPUTS`).
 
 The systems themselves (their parameters, their initial states) are the controller station's
 own, made as the composed station makes them and wired into no Diagram. It runs a supervised
-AOB (no periodic re-tuning, no adaptation), with or without the feed-forward, with or without
-the stiffness estimator that re-designs it (:func:`compiled_controller_supported`), on a
-surface whose normal is world z. Float only: Drake's linearisation runs the composed station.
+AOB (no adaptation), periodic or not, with or without the feed-forward, with or without the
+stiffness estimator that re-designs it (:func:`compiled_controller_supported`), on a surface
+whose normal is world z. Float only: Drake's linearisation runs the composed station.
 """
 
 from __future__ import annotations
@@ -101,8 +108,9 @@ class CompiledController(LeafSystem):
     """The controller station's sample in one discrete update (see the module docstring).
 
     Input ports:   inputs [arm_state [q; v] (rad, rad/s); measured_force (N);
-                   tool_tip_state [p_WoEo_W; v_WEo_W] (m, m/s); desired_force r (N)]
-                   (:data:`INPUTS`, one port: one evaluation a sample)
+                   tool_tip_state [p_WoEo_W; v_WEo_W] (m, m/s); desired_force r (N);
+                   with a periodic AOB, respiration_rate, heart_rate (Hz)]
+                   (:func:`input_names`, one port: one evaluation a sample)
     Output ports:  state: the systems' states (:attr:`slices`), then joint_torque tau (N m,
                    the law's held torque for the applied command), then the station's other
                    outputs (:attr:`signals`, by name: applied_command, control,
@@ -112,7 +120,8 @@ class CompiledController(LeafSystem):
 
     Args:
         systems: the controller station's systems by key (``"supervisor"``, ``"aob"``,
-            ``"osc"``, and ``"feedforward"``, ``"estimator"`` when present; see
+            ``"osc"``, and ``"feedforward"``, ``"estimator"``, the rate sources' when present;
+            see
             :func:`compiled_controller_supported`), in no Diagram.
         arm_model: the finalized plant the law computes with (the arm kernel's parameters).
 
@@ -127,8 +136,8 @@ class CompiledController(LeafSystem):
             raise InvalidParameterError(
                 "controller systems",
                 sorted(systems),
-                "a supervised AOB without re-tuning or adaptation, with the law, and the "
-                "feed-forward and the stiffness estimator when present",
+                "a supervised AOB without adaptation, with the law, and the feed-forward, the "
+                "stiffness estimator and known, true or feed-forward-tracked rates when present",
             )
         self.supervisor, self.aob, self.law = systems["supervisor"], systems["aob"], systems["osc"]
         self.feedforward, self.estimator = systems.get("feedforward"), systems.get("estimator")
