@@ -68,9 +68,10 @@ def test_a_redundant_arm_logs_the_same_with_both_stations(arm):
     assert_same_logs(compiled, composed)
 
 
+@pytest.mark.parametrize("controller", ["aob", "aob_periodic"])
 @pytest.mark.parametrize("fault", ["spike", "dropout", "nan", "stuck", "contact-loss"])
-def test_faults_and_the_supervisors_transitions_are_the_same_with_both_stations(fault):
-    scenario = short(preset("heart"), 0.6)
+def test_faults_and_the_supervisors_transitions_are_the_same_with_both_stations(fault, controller):
+    scenario = short(apply_controller(preset("heart"), controller), 0.6)
     scenario.faults = [f"{fault}:start=0.2"]
     compiled, composed = compiled_and_composed(scenario)
     modes = composed.signals["supervisor_status"][1][0]
@@ -183,16 +184,6 @@ def test_the_rate_sources_feed_both_stations_alike(rates):
         scenario.controller.rates = RATE_SOURCES[rates]()
     compiled, composed = compiled_and_composed(scenario)
     assert {"respiration_rate", "heart_rate"} <= set(compiled.signals)
-    assert_same_logs(compiled, composed)
-
-
-@pytest.mark.parametrize("fault", ["spike", "nan", "contact-loss"])
-def test_faults_during_the_periodic_aob_are_the_same_with_both_stations(fault):
-    scenario = short(apply_controller(preset("heart"), "aob_periodic"), 0.6)
-    scenario.faults = [f"{fault}:start=0.2"]
-    compiled, composed = compiled_and_composed(scenario)
-    modes = composed.signals["supervisor_status"][1][0]
-    assert np.any(modes != safety.ENGAGED), "the fault moved the supervisor"
     assert_same_logs(compiled, composed)
 
 
