@@ -4,7 +4,8 @@ float64/int64 arrays, callable from Python and from other compiled functions.
 Each module states its kernels' contract: :mod:`~drake_aob.kernels.arm` is the arm model (its
 parameters read from Drake's MultibodyPlant); :mod:`~drake_aob.kernels.watchdog` (the link's
 stamps), :mod:`~drake_aob.kernels.safety` (the supervisor), :mod:`~drake_aob.kernels.aob` (the
-Active Observer), :mod:`~drake_aob.kernels.feedforward` (the surface-motion feed-forward) and
+Active Observer; :mod:`~drake_aob.kernels.periodic`, its periodic re-tuning),
+:mod:`~drake_aob.kernels.feedforward` (the surface-motion feed-forward) and
 :mod:`~drake_aob.kernels.operational_space` (the laws and the command) are the controller's
 sample, with :mod:`~drake_aob.kernels.stiffness` (the on-line stiffness estimator), on the small
 dense algebra of :mod:`~drake_aob.kernels.linalg`. The LeafSystems of the composed controller

@@ -14,6 +14,13 @@ from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, Ini
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_aob.design.active_observer import aob_parameters, linear_step_matrices
+from drake_aob.design.periodic import (
+    RATE_SOURCES,
+    carry_oscillators,
+    design_rates,
+    periodic_transition,
+    rotation,
+)
 from drake_aob.design.safety import SafetyLimits
 from drake_aob.design.stiffness_estimation import StiffnessEstimator
 from drake_aob.kernels import (
@@ -22,6 +29,7 @@ from drake_aob.kernels import (
     jit,
     linalg,
     operational_space,
+    periodic,
     safety,
     sample,
     stiffness,
@@ -30,8 +38,10 @@ from drake_aob.kernels import (
 from drake_aob.kernels.jit import python_source
 from drake_aob.kernels.warmup import warm_up
 from drake_aob.robots import ARMS
+from drake_aob.scenarios.controllers import apply_controller
 from drake_aob.scenarios.models import controller_design, feedforward_design
 from drake_aob.scenarios.scenario import preset
+from drake_aob.systems.aob_controller import RetunePolicy
 from drake_aob.systems.arm import add_arm, start_pose
 from drake_aob.systems.operational_space import operational_space_law
 
@@ -132,6 +142,66 @@ def test_the_aob_compiled_is_its_source_and_its_autodiff_is_its_step_matrices(ao
     )
     np.testing.assert_allclose(ExtractValue(new[: n + 1]).ravel(), float_new[: n + 1], rtol=1e-14)
     np.testing.assert_allclose(ExtractGradient(new[: n + 1]), np.hstack([M, N]), atol=1e-12)
+
+
+def test_the_periodic_aob_compiled_is_its_source_and_turns_carries_and_retunes():
+    design = controller_design(apply_controller(preset("heart"), "aob_periodic"))
+    retune = RetunePolicy().parameters(design)
+    parameters, n = aob_parameters(design), design.num_states
+    nominal = np.array([design_rates(design)[source] for source in RATE_SOURCES])
+    rng = np.random.default_rng(RNG_SEED)
+    for k in range(200):
+        # Rates held, moved a little, moved past the boost threshold, out of their limits.
+        inputs = nominal * rng.choice([1.0, 1.01, 1.03, 1.2, 10.0], size=2)
+        gains = nominal * rng.choice([1.0, 1.1], size=2)
+        turned = rng.choice([inputs, gains, nominal])
+        state = np.concatenate([rng.normal(size=n + 1), [290.0], gains, turned, [0.5]])
+        rates = np.concatenate([inputs, gains, [rng.choice([0.0, 1.0])]])
+        applied = rng.choice([math.nan, state[n] + 1.0])
+        assert_same(
+            *both(
+                periodic.periodic_step,
+                parameters,
+                retune,
+                state,
+                rates,
+                2.0,
+                2.1,
+                applied,
+                np.zeros(state.size),
+            )
+        )
+        assert_same(*both(periodic.retune_decision, retune, state, k * 1e-3, rates, np.zeros(3)))
+    # The arithmetic: the oscillators' blocks are rotations by 2 pi f T, nothing else moves.
+    rates = {"respiration": 0.3, "heart": 1.44}
+    transition = periodic_transition(design, rates)
+    first, T = design.plant.discrete.num_states + 1, design.plant.sample_period
+    layout = design.disturbance.layout
+    expected = np.array(design.Phi_a)
+    for index, frequency in enumerate(layout.frequencies(rates)):
+        row = first + 2 * index
+        expected[row : row + 2, row : row + 2] = rotation(2 * math.pi * frequency * T)
+    np.testing.assert_allclose(transition, expected, rtol=0, atol=1e-15)
+    # The carry: each phasor times (-w1^2 + j kv w1) / (-w0^2 + j kv w0).
+    estimate = rng.normal(size=n)
+    carried = carry_oscillators(design, estimate, design_rates(design), rates)
+    kv, end = design.plant.velocity_gain, first + 2 * layout.num_oscillators
+    w0 = 2 * math.pi * layout.frequencies(design_rates(design))
+    w1 = 2 * math.pi * layout.frequencies(rates)
+    phasors = (estimate[first:end:2] + 1j * estimate[first + 1 : end : 2]) * (
+        (-w1 * w1 + 1j * kv * w1) / (-w0 * w0 + 1j * kv * w0)
+    )
+    np.testing.assert_allclose(carried[first:end:2], phasors.real, rtol=1e-15, atol=1e-18)
+    np.testing.assert_allclose(carried[first + 1 : end : 2], phasors.imag, rtol=1e-15, atol=1e-18)
+    np.testing.assert_array_equal(carried[:first], estimate[:first])
+    # The re-tune check: 1 % holds, 3 % recomputes the gain, 10 % boosts too (1.5 s).
+    state = np.concatenate([np.zeros(n + 1), [290.0], nominal, nominal, [-1.0]])
+    for factor, gains, boost_end in ((1.01, nominal, -1.0), (1.03, None, -1.0), (1.1, None, 2.5)):
+        retuned = np.zeros(periodic.NUM_RETUNED)
+        inputs = nominal * [1.0, factor]
+        periodic.retune_decision(retune, state, 1.0, inputs, retuned)
+        np.testing.assert_array_equal(retuned[:2], inputs if gains is None else gains)
+        assert retuned[2] == boost_end
 
 
 def test_the_feedforward_compiled_is_its_source_and_differentiates():
