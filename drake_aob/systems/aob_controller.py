@@ -422,7 +422,7 @@ def AobForceController_(T):
             count = periodic_kernel.NUM_RATES
             return self._cached_step_parameters(
                 self._tissue_of(state),
-                tuple(float(g) for g in rates[count : 2 * count]),
+                tuple(rates[count : 2 * count].tolist()),
                 bool(time < rates[2 * count]),
             )
 
