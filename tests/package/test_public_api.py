@@ -92,6 +92,11 @@ def built_systems() -> dict[str, list]:
         scenarios.append(scenario)
     for controller in ("aob_periodic", "aob_feedforward", "pi", "impedance"):
         scenarios.append(apply_controller(preset("heart"), controller))
+    for controller in ("aob_periodic", "aob_feedforward"):
+        # The composed station's systems, which the compiled station runs in one.
+        scenario = apply_controller(preset("heart"), controller)
+        scenario.implementation = "python"
+        scenarios.append(scenario)
     for rates in ("tracked", "estimated", "true"):
         scenario = apply_controller(preset("heart"), "aob_periodic")
         scenario.controller.rates = RATE_SOURCES[rates]()
