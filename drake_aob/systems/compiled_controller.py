@@ -21,7 +21,9 @@ rates or the boost change, cached),
 :meth:`~drake_aob.systems.aob_controller.AobForceController_.step_parameters`, before the call;
 the periodic AOB's per-sample arithmetic is the call's
 (:func:`~drake_aob.kernels.periodic.periodic_step`). Its rates come in on ``inputs`` from the
-rate sources' own systems (:data:`RATE_INPUTS`).
+rate sources' own systems (:data:`RATE_INPUTS`), which read the signals of the state and the
+``safe_force`` output (the supervisor's force now, one Python callback where a source reads
+it: the blind estimator, the tracker's own surface estimator).
 
 The systems themselves (their parameters, their initial states) are the controller station's
 own, made as the composed station makes them and wired into no Diagram. It runs a supervised
@@ -41,7 +43,9 @@ from pydrake.systems.framework import Context, LeafSystem
 
 from drake_aob.design.periodic import RATE_SOURCES
 from drake_aob.errors import InvalidParameterError, require_finite_signals
+from drake_aob.kernels import aob as aob_kernel
 from drake_aob.kernels import periodic as periodic_kernel
+from drake_aob.kernels import safety
 from drake_aob.kernels import sample as kernel
 from drake_aob.kernels.arm import ArmKernel
 from drake_aob.systems.aob_controller import AobForceController
@@ -53,23 +57,14 @@ from drake_aob.systems.stiffness_estimator import StiffnessEstimatorSystem
 def compiled_controller_supported(systems: dict[str, Any]) -> bool:
     """Whether :class:`CompiledController` runs the sample of a controller station's
     ``systems`` (by key, as the station names them): a supervised AOB without adaptation,
-    periodic (re-tuned to rates its station's sources give: known, the synthetic heart's
-    own, or tracked on the feed-forward's surface estimate) or not, with or without the
-    feed-forward and the stiffness estimator (beta alone) that re-designs it, and the
-    operational-space law; nothing else (not the rates estimated blind, nor tracked on a
-    surface estimator of their own: both read the safe force within the sample)."""
+    periodic (re-tuned to the rates of any rate source, whose systems stay the station's) or
+    not, with or without the feed-forward and the stiffness estimator (beta alone) that
+    re-designs it, and the operational-space law; nothing else."""
     aob, estimator = systems.get("aob"), systems.get("estimator")
-    feedforward = systems.get("feedforward")
+    feedforward, surface = systems.get("feedforward"), systems.get("surface_estimator")
     rate_systems = set()
     if isinstance(aob, AobForceController) and aob.retune is not None:
-        rate_systems = (
-            {"heart_rate_source"}
-            if feedforward is None
-            else {
-                "heart_rate_source",
-                "rate_tracker",
-            }
-        )
+        rate_systems = {"heart_rate_source", "rate_tracker", "rate_estimator", "surface_estimator"}
     return (
         isinstance(aob, AobForceController)
         and systems.get("controller") is aob
@@ -82,6 +77,7 @@ def compiled_controller_supported(systems: dict[str, Any]) -> bool:
         and (estimator is None) == (aob.redesign is None)
         and (estimator is None or isinstance(estimator, StiffnessEstimatorSystem))
         and (feedforward is None or feedforward.adaptation is None)
+        and (surface is None or surface.adaptation is None)
     )
 
 
@@ -115,7 +111,9 @@ class CompiledController(LeafSystem):
                    the law's held torque for the applied command), then the station's other
                    outputs (:attr:`signals`, by name: applied_command, control,
                    active_state, supervisor_status, state_estimate, and those of the systems
-                   present), side by side (:attr:`outputs`: each one's entries)
+                   present), side by side (:attr:`outputs`: each one's entries);
+                   safe_force (N, the supervisor's force for the controllers now: what the
+                   rate sources read)
     State:         one discrete group, the ``state`` output, updated every ``sample_period``
 
     Args:
@@ -137,7 +135,7 @@ class CompiledController(LeafSystem):
                 "controller systems",
                 sorted(systems),
                 "a supervised AOB without adaptation, with the law, and the feed-forward, the "
-                "stiffness estimator and known, true or feed-forward-tracked rates when present",
+                "stiffness estimator and the rate sources when present",
             )
         self.supervisor, self.aob, self.law = systems["supervisor"], systems["aob"], systems["osc"]
         self.feedforward, self.estimator = systems.get("feedforward"), systems.get("estimator")
@@ -215,6 +213,7 @@ class CompiledController(LeafSystem):
         sizes = input_sizes(n, self.periodic)
         self._inputs = self.DeclareVectorInputPort("inputs", sum(sizes))
         self._arm_state = slice(0, 2 * n)
+        self._measured_force = 2 * n
         self._desired = sum(input_sizes(n)) - 1
         self._rate_inputs = slice(self._desired + 1, sum(sizes))
         self.default_state = np.zeros(begin)
@@ -223,6 +222,13 @@ class CompiledController(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(T, 0.0, self._update)
         # A state output port: copied out in C++, no Python callback where a signal leaves.
         self.DeclareStateOutputPort("state", group)
+        # What the rate sources read of the force (the supervisor's safe force now).
+        self.DeclareVectorOutputPort(
+            "safe_force",
+            1,
+            self._calc_safe_force,
+            prerequisites_of_calc={self.xd_ticket(), self._inputs.ticket()},
+        )
 
     def state_of(self, context: Context, name: str) -> np.ndarray:
         """The state of one of the systems ("supervisor", "aob", "feedforward", "law",
@@ -244,6 +250,18 @@ class CompiledController(LeafSystem):
         kernel.station_outputs(
             self.supervisor.parameters, self._aob_parameters_of(state), *self._outputs_of, state
         )
+
+    def _calc_safe_force(self, context: Context, output) -> None:
+        # The composed supervisor's safe_force: the reading now against the AOB's prediction.
+        state = context.get_discrete_state_vector().CopyToVector()
+        safe, _, _ = safety.safe_force(
+            self.supervisor.parameters,
+            state[self.slices["supervisor"]],
+            context.get_time(),
+            self._inputs.Eval(context)[self._measured_force],
+            aob_kernel.force_prediction(self._aob_parameters_of(state), state[self.slices["aob"]]),
+        )
+        output.SetAtIndex(0, safe)
 
     def _aob_parameters_of(self, state: np.ndarray) -> np.ndarray:
         """The AOB's kernel parameters of the design ``state`` runs (its beta in use)."""

@@ -173,13 +173,17 @@ def test_a_rate_step_recomputes_the_gain_and_boosts_the_same_with_both_stations(
     assert aob[retune + periodic.TURNED_RATES + 1] == pytest.approx(1.44), "phasors carried"
 
 
-@pytest.mark.parametrize("rates", ["known", "tracked"])
-def test_the_rate_sources_feed_both_stations_alike(rates):
+@pytest.mark.parametrize(
+    ("rates", "feedforward"),
+    [("known", False), ("tracked", True), ("tracked", False), ("estimated", False)],
+)
+def test_the_rate_sources_feed_both_stations_alike(rates, feedforward):
     # known: the ECG's beat-to-beat rate across the step; tracked: the rate tracker on the
-    # feed-forward's surface estimate (its prior until its windows fill: a change from the
-    # design's rates at the first sample, carried and re-tuned).
+    # feed-forward's surface estimate, or on a surface estimator of its own on the safe force
+    # (its prior until its windows fill: a change from the design's rates at the first
+    # sample, carried and re-tuned); estimated: blind, from the safe force and the command.
     scenario = rate_step(rates)
-    if rates == "tracked":
+    if feedforward:
         apply_controller(scenario, "aob_feedforward")
         scenario.controller.rates = RATE_SOURCES[rates]()
     compiled, composed = compiled_and_composed(scenario)
@@ -203,13 +207,13 @@ def test_the_periodic_aobs_redesigns_for_beta_are_the_same_with_both_stations():
             lambda s: setattr(
                 apply_controller(s, "aob_periodic").controller, "rates", RATE_SOURCES["estimated"]()
             ),
-            False,
+            True,
         ),
         (
             lambda s: setattr(
                 apply_controller(s, "aob_periodic").controller, "rates", RATE_SOURCES["tracked"]()
             ),
-            False,
+            True,
         ),
         (lambda s: apply_controller(s, "aob_feedforward_adaptive"), False),
         (lambda s: apply_controller(s, "pi"), False),

@@ -216,7 +216,7 @@ def compiled_controller_station(
     split = station.add(
         None, "controller_outputs", Demultiplexer([part.stop - part.start for _, part in outputs])
     )
-    station.connect(system.get_output_port(), split.get_input_port())
+    station.connect(system.GetOutputPort("state"), split.get_input_port())
     signals = {name: split.get_output_port(index) for index, (name, _) in enumerate(outputs)}
     sources: dict[str, Source] = {
         "desired_force": _apply_reference(
@@ -228,7 +228,15 @@ def compiled_controller_station(
         # tracker on the feed-forward's surface estimate, an output of the sample's state).
         motion = options.get("motion")
         motion = surface_motion(scenario) if motion is None else motion
-        rates = _rate_ports(station, scenario, motion, None, signals.get("surface_estimate"))
+        rates = _rate_ports(
+            station,
+            scenario,
+            motion,
+            system.GetOutputPort("safe_force"),
+            system.aob,
+            signals["applied_command"],
+            signals.get("surface_estimate"),
+        )
         sources.update(rates)
         for name, port in rates.items():
             station.export(name, port)
@@ -509,7 +517,8 @@ def _apply_rates(
     """The periodic AOB's respiration and heart rates, from the scenario's rate source; their
     ports become the station's outputs of the same names."""
     aob = station.systems["aob"]
-    ports = _rate_ports(station, scenario, motion, force)
+    applied = station.systems["osc"].GetOutputPort("applied_command")
+    ports = _rate_ports(station, scenario, motion, force, aob, applied)
     for name in ("respiration_rate", "heart_rate"):
         station.connect(ports[name], aob.GetInputPort(name))
     for name, port in ports.items():
@@ -520,18 +529,21 @@ def _rate_ports(
     station: StationBuilder,
     scenario: Scenario,
     motion: SurfaceMotion,
-    force: Source | None,
+    force: Source,
+    aob: AobForceController,
+    applied: OutputPort,
     surface: OutputPort | None = None,
 ) -> dict[str, OutputPort]:
     """The scenario's rate source's systems; their outputs by name (``respiration_rate``,
-    ``heart_rate``, Hz, and the tracker's ``rhythms_locked``). ``surface``: the surface
-    estimate the tracker reads (default: the station's feed-forward's, or a surface
+    ``heart_rate``, Hz, and the tracker's ``rhythms_locked``). What they read: the safe
+    ``force`` (N), the ``applied`` command (m/s^2) and the ``aob``'s plant (blind estimation),
+    the ``surface`` estimate (the tracker; default: the station's feed-forward's, or a surface
     estimator's of its own on ``force``)."""
     source = scenario.controller.rates
     if isinstance(source, TrackedRates):
         return _apply_tracked_rates(station, scenario, motion, force, surface)
     if isinstance(source, EstimatedRates):
-        return _apply_estimated_rates(station, scenario, motion, force)
+        return _apply_estimated_rates(station, scenario, motion, force, aob, applied)
     return _apply_known_rates(station, scenario, motion, isinstance(source, TrueRates))
 
 
@@ -585,11 +597,16 @@ def _apply_tracked_rates(
 
 
 def _apply_estimated_rates(
-    station: StationBuilder, scenario: Scenario, motion: SurfaceMotion, force: Source
+    station: StationBuilder,
+    scenario: Scenario,
+    motion: SurfaceMotion,
+    force: Source,
+    aob: AobForceController,
+    applied: OutputPort,
 ) -> dict[str, OutputPort]:
-    """Blind rate estimation (``rate_estimator``) from the force and the applied control."""
+    """Blind rate estimation (``rate_estimator``) from the force and the ``applied`` control,
+    on the ``aob``'s plant."""
     prior = initial_rates(scenario, motion)
-    aob = station.systems["aob"]
     estimator = station.add(
         "rate_estimator",
         "rate_estimator",
@@ -601,9 +618,7 @@ def _apply_estimated_rates(
         ),
     )
     station.connect(force, estimator.GetInputPort("measured_force"))
-    station.connect(
-        station.systems["osc"].GetOutputPort("applied_command"), estimator.GetInputPort("control")
-    )
+    station.connect(applied, estimator.GetInputPort("control"))
     return {name: estimator.GetOutputPort(name) for name in ("respiration_rate", "heart_rate")}
 
 
