@@ -108,8 +108,8 @@ class Scenario:
             math allows it (the contact of a homogeneous, non-fractional tissue, the
             surface motion, the sensor noise), from the same models, and one compiled system
             the controller station where it runs the controller (a supervised AOB, periodic
-            or not (rates known, true or tracked on the feed-forward's surface estimate),
-            with or without the feed-forward and the beta estimator, on the default surface:
+            or not, with or without the feed-forward and the beta estimator, on the default
+            surface:
             :mod:`drake_aob.systems.compiled_controller`); ``"python"``: every part is its
             readable Python LeafSystem, the controller station composed of its systems (the
             reference the compiled parts are tested against).
