@@ -11,16 +11,25 @@ updates run (the ones ``run``'s loop runs, :func:`~drake_aob.kernels.sample.cont
 on the values they would read from each other's ports, in the order a Drake update gives them,
 the arm's terms from the arm kernel (:class:`~drake_aob.kernels.arm.ArmKernel`, its
 parameters read from the law's plant). The outputs are the updated states' values, computed by
-the same call; state output ports copy them out in C++. Only a re-design of the AOB for a new
-stiffness estimate (a pole placement, at most once a re-design period) runs in Python,
-:meth:`AobForceController.redesign_sample
-<drake_aob.systems.aob_controller.AobForceController_.redesign_sample>`, as in the composed AOB.
+the same call; state output ports copy them out in C++. Only the designs run in Python, as
+in the composed AOB: a re-design of the AOB for a new stiffness estimate (a pole placement, at
+most once a re-design period), :meth:`AobForceController.redesign_sample
+<drake_aob.systems.aob_controller.AobForceController_.redesign_sample>`, and, for a periodic
+AOB, the choice of the design whose Kalman gain is in use (a Riccati equation when the gain's
+rates or the boost change, cached),
+:meth:`~drake_aob.systems.aob_controller.AobForceController_.retuned_rates` and
+:meth:`~drake_aob.systems.aob_controller.AobForceController_.step_parameters`, before the call;
+the periodic AOB's per-sample arithmetic is the call's
+(:func:`~drake_aob.kernels.periodic.periodic_step`). Its rates come in on ``inputs`` from the
+rate sources' own systems (:data:`RATE_INPUTS`), which read the signals of the state and the
+``safe_force`` output (the supervisor's force now, one Python callback where a source reads
+it: the blind estimator, the tracker's own surface estimator).
 
 The systems themselves (their parameters, their initial states) are the controller station's
 own, made as the composed station makes them and wired into no Diagram. It runs a supervised
-AOB (no periodic re-tuning, no adaptation), with or without the feed-forward, with or without
-the stiffness estimator that re-designs it (:func:`compiled_controller_supported`), on a
-surface whose normal is world z. Float only: Drake's linearisation runs the composed station.
+AOB (no adaptation), periodic or not, with or without the feed-forward, with or without the
+stiffness estimator that re-designs it (:func:`compiled_controller_supported`), on a surface
+whose normal is world z. Float only: Drake's linearisation runs the composed station.
 """
 
 from __future__ import annotations
@@ -32,7 +41,11 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Context, LeafSystem
 
+from drake_aob.design.periodic import RATE_SOURCES
 from drake_aob.errors import InvalidParameterError, require_finite_signals
+from drake_aob.kernels import aob as aob_kernel
+from drake_aob.kernels import periodic as periodic_kernel
+from drake_aob.kernels import safety
 from drake_aob.kernels import sample as kernel
 from drake_aob.kernels.arm import ArmKernel
 from drake_aob.systems.aob_controller import AobForceController
@@ -43,52 +56,70 @@ from drake_aob.systems.stiffness_estimator import StiffnessEstimatorSystem
 
 def compiled_controller_supported(systems: dict[str, Any]) -> bool:
     """Whether :class:`CompiledController` runs the sample of a controller station's
-    ``systems`` (by key, as the station names them): a supervised AOB without re-tuning or
-    adaptation, with or without the feed-forward and the stiffness estimator (beta alone)
-    that re-designs it, and the operational-space law; nothing else."""
+    ``systems`` (by key, as the station names them): a supervised AOB without adaptation,
+    periodic (re-tuned to the rates of any rate source, whose systems stay the station's) or
+    not, with or without the feed-forward and the stiffness estimator (beta alone) that
+    re-designs it, and the operational-space law; nothing else."""
     aob, estimator = systems.get("aob"), systems.get("estimator")
-    feedforward = systems.get("feedforward")
+    feedforward, surface = systems.get("feedforward"), systems.get("surface_estimator")
+    rate_systems = set()
+    if isinstance(aob, AobForceController) and aob.retune is not None:
+        rate_systems = {"heart_rate_source", "rate_tracker", "rate_estimator", "surface_estimator"}
     return (
         isinstance(aob, AobForceController)
         and systems.get("controller") is aob
         and aob.supervised
         and aob.anti_windup
         and isinstance(systems.get("supervisor"), SafetySupervisor)
-        and set(systems) <= {"osc", "controller", "aob", "supervisor", "feedforward", "estimator"}
-        and aob.retune is None
+        and set(systems)
+        <= {"osc", "controller", "aob", "supervisor", "feedforward", "estimator", *rate_systems}
         and aob.adaptation is None
         and (estimator is None) == (aob.redesign is None)
         and (estimator is None or isinstance(estimator, StiffnessEstimatorSystem))
         and (feedforward is None or feedforward.adaptation is None)
+        and (surface is None or surface.adaptation is None)
     )
 
 
 #: What the input port ``inputs`` carries, side by side, by name: the composed station's
-#: inputs of the same names (sizes for n joints).
+#: inputs of the same names (sizes for n joints), then, for a periodic AOB,
+#: :data:`RATE_INPUTS`.
 INPUTS = ("arm_state", "measured_force", "tool_tip_state", "desired_force")
+#: A periodic AOB's rate inputs (Hz), after :data:`INPUTS`: what its rate sources give.
+RATE_INPUTS = tuple(f"{source}_rate" for source in RATE_SOURCES)
 
 
-def input_sizes(num_joints: int) -> list[int]:
-    """The sizes of :data:`INPUTS` on an arm of ``num_joints``."""
-    return [2 * num_joints, 1, 6, 1]
+def input_names(periodic: bool) -> tuple[str, ...]:
+    """The names of the entries of ``inputs``: :data:`INPUTS`, and :data:`RATE_INPUTS` for a
+    ``periodic`` AOB."""
+    return INPUTS + RATE_INPUTS if periodic else INPUTS
+
+
+def input_sizes(num_joints: int, periodic: bool = False) -> list[int]:
+    """The sizes of :func:`input_names` on an arm of ``num_joints``."""
+    return [2 * num_joints, 1, 6, 1] + [1] * len(RATE_INPUTS) * periodic
 
 
 class CompiledController(LeafSystem):
     """The controller station's sample in one discrete update (see the module docstring).
 
     Input ports:   inputs [arm_state [q; v] (rad, rad/s); measured_force (N);
-                   tool_tip_state [p_WoEo_W; v_WEo_W] (m, m/s); desired_force r (N)]
-                   (:data:`INPUTS`, one port: one evaluation a sample)
+                   tool_tip_state [p_WoEo_W; v_WEo_W] (m, m/s); desired_force r (N);
+                   with a periodic AOB, respiration_rate, heart_rate (Hz)]
+                   (:func:`input_names`, one port: one evaluation a sample)
     Output ports:  state: the systems' states (:attr:`slices`), then joint_torque tau (N m,
                    the law's held torque for the applied command), then the station's other
                    outputs (:attr:`signals`, by name: applied_command, control,
                    active_state, supervisor_status, state_estimate, and those of the systems
-                   present), side by side (:attr:`outputs`: each one's entries)
+                   present), side by side (:attr:`outputs`: each one's entries);
+                   safe_force (N, the supervisor's force for the controllers now: what the
+                   rate sources read)
     State:         one discrete group, the ``state`` output, updated every ``sample_period``
 
     Args:
         systems: the controller station's systems by key (``"supervisor"``, ``"aob"``,
-            ``"osc"``, and ``"feedforward"``, ``"estimator"`` when present; see
+            ``"osc"``, and ``"feedforward"``, ``"estimator"``, the rate sources' when present;
+            see
             :func:`compiled_controller_supported`), in no Diagram.
         arm_model: the finalized plant the law computes with (the arm kernel's parameters).
 
@@ -103,8 +134,8 @@ class CompiledController(LeafSystem):
             raise InvalidParameterError(
                 "controller systems",
                 sorted(systems),
-                "a supervised AOB without re-tuning or adaptation, with the law, and the "
-                "feed-forward and the stiffness estimator when present",
+                "a supervised AOB without adaptation, with the law, and the feed-forward, the "
+                "stiffness estimator and the rate sources when present",
             )
         self.supervisor, self.aob, self.law = systems["supervisor"], systems["aob"], systems["osc"]
         self.feedforward, self.estimator = systems.get("feedforward"), systems.get("estimator")
@@ -147,6 +178,13 @@ class CompiledController(LeafSystem):
             np.empty(3),
         )
         self._outputs_of = (feedforward_parameters, estimator_parameters, layout, n)
+        #: Whether the AOB is periodic (re-tuned to the rates of the inputs).
+        self.periodic = self.aob.retune is not None
+        self._periodic_parameters = self.aob.retune_parameters if self.periodic else np.zeros(0)
+        # The rate inputs, then the gain's rates and the boost's end (periodic_step's rates).
+        self._rates = np.zeros(periodic_kernel.NUM_RATES + periodic_kernel.NUM_RETUNED)
+        if not self.periodic:
+            self._rates = np.zeros(0)
         # The AOB's parameters of the beta in use, kept while it holds.
         self._beta_index = self.slices["aob"].start + self.aob.design.num_states + 1
         self._beta_in_use = math.nan
@@ -172,14 +210,25 @@ class CompiledController(LeafSystem):
             begin += size
         #: The signals' names (the station's outputs but the joint torque).
         self.signals = [name for name, _ in sizes]
-        self._inputs = self.DeclareVectorInputPort("inputs", sum(input_sizes(n)))
+        sizes = input_sizes(n, self.periodic)
+        self._inputs = self.DeclareVectorInputPort("inputs", sum(sizes))
         self._arm_state = slice(0, 2 * n)
+        self._measured_force = 2 * n
+        self._desired = sum(input_sizes(n)) - 1
+        self._rate_inputs = slice(self._desired + 1, sum(sizes))
         self.default_state = np.zeros(begin)
         self.default_state[self.outputs["systems"]] = np.concatenate(list(initial.values()))
         group = self.DeclareDiscreteState(self.default_state)
         self.DeclarePeriodicDiscreteUpdateEvent(T, 0.0, self._update)
         # A state output port: copied out in C++, no Python callback where a signal leaves.
         self.DeclareStateOutputPort("state", group)
+        # What the rate sources read of the force (the supervisor's safe force now).
+        self.DeclareVectorOutputPort(
+            "safe_force",
+            1,
+            self._calc_safe_force,
+            prerequisites_of_calc={self.xd_ticket(), self._inputs.ticket()},
+        )
 
     def state_of(self, context: Context, name: str) -> np.ndarray:
         """The state of one of the systems ("supervisor", "aob", "feedforward", "law",
@@ -202,6 +251,18 @@ class CompiledController(LeafSystem):
             self.supervisor.parameters, self._aob_parameters_of(state), *self._outputs_of, state
         )
 
+    def _calc_safe_force(self, context: Context, output) -> None:
+        # The composed supervisor's safe_force: the reading now against the AOB's prediction.
+        state = context.get_discrete_state_vector().CopyToVector()
+        safe, _, _ = safety.safe_force(
+            self.supervisor.parameters,
+            state[self.slices["supervisor"]],
+            context.get_time(),
+            self._inputs.Eval(context)[self._measured_force],
+            aob_kernel.force_prediction(self._aob_parameters_of(state), state[self.slices["aob"]]),
+        )
+        output.SetAtIndex(0, safe)
+
     def _aob_parameters_of(self, state: np.ndarray) -> np.ndarray:
         """The AOB's kernel parameters of the design ``state`` runs (its beta in use)."""
         beta = state[self._beta_index]
@@ -215,9 +276,21 @@ class CompiledController(LeafSystem):
         state = context.get_discrete_state_vector().CopyToVector()
         inputs = self._inputs.Eval(context)
         new = discrete_state.get_mutable_value()
+        aob_parameters = self._aob_parameters_of(state)
+        step_parameters, rates = aob_parameters, self._rates
+        if self.periodic:
+            # The Kalman gain's design (a Riccati equation on a change: in Python) from the
+            # rates and the re-tune check, as the composed AOB picks it.
+            aob = state[self.slices["aob"]]
+            rates[: periodic_kernel.NUM_RATES] = inputs[self._rate_inputs]
+            self.aob.retuned_rates(now, aob, rates)
+            step_parameters = self.aob.step_parameters(aob, now, rates)
         held, safe, applied, in_contact = kernel.station_sample(
             self.supervisor.parameters,
-            self._aob_parameters_of(state),
+            aob_parameters,
+            self._periodic_parameters,
+            step_parameters,
+            rates,
             *self._fixed,
             state,
             now,
@@ -227,7 +300,7 @@ class CompiledController(LeafSystem):
         if not held:
             # The law's own error, which names the pose.
             self.law.held_law(inputs[self._arm_state], safe)
-        desired = inputs[-1]
+        desired = inputs[self._desired]
         if not (math.isfinite(safe) and math.isfinite(desired)):
             require_finite_signals(now, measured_force=safe, desired_force=desired)
         if self.estimator is None:
