@@ -30,7 +30,12 @@ recorded again (``--again``) on branch box at 0906a91: the estimator logs two mo
 (``normalised_innovation``, ``estimate_spread``), ``adaptation_status`` one more entry (the
 estimates withheld), and the adaptation's gate, on by default, withholds the estimate at the
 first decision; with the gate off every signal logged before is the earlier reference's to
-1e-9.
+1e-9. The same four ill-conditioned cases (``ILL_CONDITIONED`` in the test) were recorded
+again on main at 2d6e1de: the exact symbolic contact evaluates the tool tip's height in a
+system of its own, so the law subtracts it from the surface's height as a number instead of
+summing the expression's terms with it, a rounding difference of about 1e-16 N that the
+estimation of all three parameters grows (every other case holds to 1e-9, and the full-length
+runs print the same figures to every printed digit).
 """
 
 from __future__ import annotations
