@@ -538,18 +538,23 @@ def simulate_text(text: str) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], 
 #: interpreter that imports the simulation modules (seconds of start-up), and a reference costs
 #: about what the scenario's own run costs: below this, running them here after it finishes
 #: sooner (``benchmarks/bench_references.py`` times both ways; the results are the same).
-PARALLEL_REFERENCES_MIN_SECONDS = 30.0
+PARALLEL_REFERENCES_MIN_SECONDS = 60.0
+#: Cores that must be idle, by the load average, beside this process's own for the references
+#: to go to workers: on busy cores a worker only adds its start-up.
+PARALLEL_REFERENCES_IDLE_CORES = 0.5
 
 
 def references_in_workers(references: dict[str, Scenario]) -> bool:
     """Whether ``run_experiment(parallel=True)`` runs these reference scenarios in worker
     processes: when they are long enough to pay for starting them
-    (:data:`PARALLEL_REFERENCES_MIN_SECONDS`) and a core is free for them (the load average
-    at least one below the core count: on busy cores a worker only adds its start-up)."""
+    (:data:`PARALLEL_REFERENCES_MIN_SECONDS`) and a core is free for them (the one-minute load
+    average, which counts this process, at least :data:`PARALLEL_REFERENCES_IDLE_CORES` below
+    the core count)."""
     simulated = sum(reference.duration for reference in references.values())
     if not references or simulated < PARALLEL_REFERENCES_MIN_SECONDS:
         return False
-    return (os.cpu_count() or 1) - os.getloadavg()[0] >= 1.0
+    idle = (os.cpu_count() or 1) - os.getloadavg()[0]
+    return idle >= PARALLEL_REFERENCES_IDLE_CORES
 
 
 def run_experiment(

@@ -84,11 +84,13 @@ def test_references_go_to_workers_only_when_long_enough_and_a_core_is_free(monke
     two = {"uncontrolled": short("heart", threshold / 2, 1.0), "paper_aob": preset("heart")}
     two["paper_aob"].duration = threshold / 2
     monkeypatch.setattr(experiment.os, "cpu_count", lambda: 2)
-    monkeypatch.setattr(experiment.os, "getloadavg", lambda: (0.9, 0.9, 0.9))
+    # This process alone on two cores: a load about 1.
+    monkeypatch.setattr(experiment.os, "getloadavg", lambda: (1.4, 1.2, 1.0))
     assert not references_in_workers({})
     assert not references_in_workers(one)
     assert references_in_workers(two)
-    monkeypatch.setattr(experiment.os, "getloadavg", lambda: (1.1, 0.9, 0.9))
+    # Another job beside it.
+    monkeypatch.setattr(experiment.os, "getloadavg", lambda: (1.6, 1.2, 1.0))
     assert not references_in_workers(two)
 
 
