@@ -403,7 +403,7 @@ def test_the_gated_loop_reads_the_estimators_consistency_and_says_what_it_withhe
     assert metrics["normalised_innovation_final"] > EstimateGate().max_normalised_innovation
     # The estimate of all three parameters, barely excited, grows another Drake's rounding past
     # these figures (as the assembly reference's ill-conditioned cases): on Drake 1.58 the
-    # spread settles by 0.86 s and beta ends 9 % above the truth (16 % here). Held on the
+    # spread settles by 0.86 s and beta ends 9 % above the truth (16 % on 1.51). Held on the
     # reference's Drake.
     if version("drake").startswith(REFERENCE_DRAKE):
         times, spread = run.signals["estimate_spread"]
