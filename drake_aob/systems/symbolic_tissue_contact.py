@@ -69,6 +69,26 @@ def _kinematics_system(arm_state, outputs: list, placeholder: str) -> SymbolicVe
     )
 
 
+def _export_contact(builder: DiagramBuilder, law, J_z, tool_tip_state, n: int) -> None:
+    """The contact's outputs, by name, from the ``law`` system (:func:`_law_system`), the output
+    port ``J_z`` (the tool tip's z row of its translational Jacobian, n entries) and the output
+    port ``tool_tip_state``; the generalized force ``J_z^T f`` is Drake's matrix-times-vector
+    with the matrix an input."""
+    add, connect = builder.AddNamedSystem, builder.Connect
+    outputs = add("contact_outputs", Demultiplexer([1, 1]))
+    connect(law.get_output_port(), outputs.get_input_port())
+    # The distribution is unused: only w_out = A w_in is evaluated.
+    generalized = add(
+        "generalized_force", LinearTransformDensity(RandomDistribution.kGaussian, 1, n)
+    )
+    connect(J_z, generalized.get_input_port_A())
+    connect(outputs.get_output_port(0), generalized.get_input_port_w_in())
+    builder.ExportOutput(outputs.get_output_port(0), "contact_force")
+    builder.ExportOutput(generalized.get_output_port_w_out(), "generalized_contact_force")
+    builder.ExportOutput(tool_tip_state, "tool_tip_state")
+    builder.ExportOutput(outputs.get_output_port(1), "deformation")
+
+
 class ToolTipSampler(LeafSystem):
     """The tool tip's kinematics sampled from the plant once a period, as the affine maps a
     C++ system applies between samples.
@@ -225,21 +245,10 @@ class SymbolicTissueContact(Diagram):
         inputs = add("contact_inputs", Multiplexer([2, 2]))
         connect(parts.get_output_port(0), inputs.get_input_port(0))
         connect(inputs.get_output_port(), law.get_input_port())
-        outputs = add("contact_outputs", Demultiplexer([1, 1]))
-        connect(law.get_output_port(), outputs.get_input_port())
-        # The distribution is unused: only w_out = A w_in is evaluated.
-        generalized = add(
-            "generalized_force", LinearTransformDensity(RandomDistribution.kGaussian, 1, n)
-        )
-        connect(parts.get_output_port(1), generalized.get_input_port_A())
-        connect(outputs.get_output_port(0), generalized.get_input_port_w_in())
         builder.ExportInput(along_z.get_input_port(), "arm_state")
         builder.ConnectInput("arm_state", tip.get_input_port())
         builder.ExportInput(inputs.get_input_port(1), "surface_state")
-        builder.ExportOutput(outputs.get_output_port(0), "contact_force")
-        builder.ExportOutput(generalized.get_output_port_w_out(), "generalized_contact_force")
-        builder.ExportOutput(tip.get_output_port(), "tool_tip_state")
-        builder.ExportOutput(outputs.get_output_port(1), "deformation")
+        _export_contact(builder, law, parts.get_output_port(1), tip.get_output_port(), n)
         builder.BuildInto(self)
         self.set_name("tissue_contact")
         self._placeholders = 2  # the kinematics systems' states, after the model's
@@ -261,20 +270,10 @@ class SymbolicTissueContact(Diagram):
         connect(tip.get_output_port_w_out(), inputs.get_input_port(0))
         law = add("symbolic_contact_law", _law_system(model, tip_state, tip_state[2], tip_state[5]))
         connect(inputs.get_output_port(), law.get_input_port())
-        outputs = add("contact_outputs", Demultiplexer([1, 1]))
-        connect(law.get_output_port(), outputs.get_input_port())
-        generalized = add(
-            "generalized_force", LinearTransformDensity(RandomDistribution.kGaussian, 1, n)
-        )
-        connect(maps.get_output_port(2), generalized.get_input_port_A())
-        connect(outputs.get_output_port(0), generalized.get_input_port_w_in())
         builder.ExportInput(tip.get_input_port_w_in(), "arm_state")
         builder.ConnectInput("arm_state", sampler.get_input_port())
         builder.ExportInput(inputs.get_input_port(1), "surface_state")
-        builder.ExportOutput(outputs.get_output_port(0), "contact_force")
-        builder.ExportOutput(generalized.get_output_port_w_out(), "generalized_contact_force")
-        builder.ExportOutput(tip.get_output_port_w_out(), "tool_tip_state")
-        builder.ExportOutput(outputs.get_output_port(1), "deformation")
+        _export_contact(builder, law, maps.get_output_port(2), tip.get_output_port_w_out(), n)
         builder.BuildInto(self)
         self.set_name("tissue_contact")
 
