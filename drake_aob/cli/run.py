@@ -5,9 +5,11 @@ for 0.25 s, approaches the tissue slowly until contact, then controls the force;
 --duration, Ctrl-C or SIGTERM it retracts and stops (exit 0; 130 after Ctrl-C, 143 after
 SIGTERM). Prints the timing report: cycles, missed periods, compute time, status-to-command
 latency, max force. Each cycle is one compiled call (the arm's kinematics and dynamics, the
-watchdog, the supervisor, the AOB and the law): run runs the supervised AOB, with or without the
-feed-forward, and refuses other controllers. --warm-up compiles the kernels (or loads them from
-the cache) and exits.
+watchdog, the supervisor, the AOB and the law): run runs the supervised AOB and the periodic AOB,
+with or without the feed-forward, the periodic one on rates known on the robot's side (constants:
+--heart-rate and --respiration-rate, or a breathing motion's frequency), and refuses other
+controllers and rate sources (an ECG, tracked, blind) in one line naming what it runs. --warm-up
+compiles the kernels (or loads them from the cache) and exits.
 """
 
 from __future__ import annotations
@@ -56,7 +58,27 @@ def add_link_arguments(parser: argparse.ArgumentParser, *, robot_required: bool 
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from drake_aob.cli.simulate import CONTROLLER_CHOICES, PERIODIC
+
     add_link_arguments(parser, robot_required=False)
+    parser.add_argument(
+        "--controller",
+        choices=CONTROLLER_CHOICES,
+        help="the scenario's controller by name (run computes the AOBs: the periodic ones on "
+        "known constant rates; it refuses the others, naming the ones it runs)",
+    )
+    parser.add_argument(
+        "--heart-rate",
+        type=finite_float,
+        metavar="HZ",
+        help=f"{PERIODIC}: the constant known heart rate, Hz (run has no ECG)",
+    )
+    parser.add_argument(
+        "--respiration-rate",
+        type=finite_float,
+        metavar="HZ",
+        help=f"{PERIODIC}: the constant known respiration rate, Hz (the ventilator setting)",
+    )
     parser.add_argument(
         "--warm-up",
         action="store_true",

@@ -16,9 +16,18 @@ as ``simulate`` makes them and taken by key before they are wired into any Diagr
 the two to the same commands and the cycle to the reference recorded before the kernels.
 
 It runs the controllers whose per-sample work is all in those systems: the AOB (``aob``,
-``aob_elastic``) with or without the feed-forward, no on-line estimator, no periodic
-re-tuning (:func:`fused_cycle_supported`); the lockstep Diagram composes the others as
-``simulate`` does, and ``run`` refuses them.
+``aob_elastic``) and the periodic AOB (``aob_periodic``, ``aob_feedforward`` and its
+variants) with or without the feed-forward, no on-line estimator
+(:func:`fused_cycle_supported`). The periodic AOB runs on rates the robot's side knows
+(:func:`known_rates`: the scenario's constants, the ventilator's setting and a constant heart
+rate), which take the place of its rate sources; its per-sample re-tune is the periodic
+kernels' (:func:`~drake_aob.kernels.periodic.periodic_step`, as in ``simulate``) and the
+choice of the design whose Kalman gain is in use stays in Python, as in the compiled station
+(:meth:`~drake_aob.systems.aob_controller.AobForceController_.retuned_rates`,
+:meth:`~drake_aob.systems.aob_controller.AobForceController_.step_parameters`): with constant
+rates the gain's rates never drift, so that design is the one made at start
+(:meth:`CompiledSample.initial_state` looks it up before the first sample). The lockstep
+Diagram composes the others as ``simulate`` does, and ``run`` refuses them.
 """
 
 from __future__ import annotations
@@ -33,8 +42,12 @@ from pydrake.systems.framework import BasicVector, Context, LeafSystem
 from drake_aob.errors import InvalidParameterError, require_finite_signals
 from drake_aob.hardware.messages import READING_SIZE
 from drake_aob.hardware.watchdog import LinkWatchdog
+from drake_aob.kernels import periodic as periodic_kernel
 from drake_aob.kernels import sample as kernel
 from drake_aob.kernels.arm import ArmKernel
+from drake_aob.scenarios.models import rhythm_sources, surface_motion
+from drake_aob.scenarios.scenario import Scenario
+from drake_aob.scenarios.sections import KnownRates, PeriodicAob
 from drake_aob.scenarios.stations import ControllerParts
 from drake_aob.systems.arm import TOOL_TIP_FRAME
 from drake_aob.systems.safety_supervisor import SafetySupervisor
@@ -42,19 +55,40 @@ from drake_aob.systems.safety_supervisor import SafetySupervisor
 #: The controller station's systems the cycle runs (by key of
 #: :attr:`~drake_aob.scenarios.stations.ControllerParts.systems`).
 FUSED_SYSTEMS = frozenset({"osc", "controller", "aob", "supervisor", "feedforward"})
+#: The periodic AOB's rate source the cycle replaces by :func:`known_rates` (a constant).
+KNOWN_RATE_SYSTEMS = frozenset({"heart_rate_source"})
 
 
-def fused_cycle_supported(parts: ControllerParts) -> bool:
+def known_rates(scenario: Scenario) -> np.ndarray | None:
+    """The periodic AOB's rates ``[respiration, heart]`` (Hz, the order of
+    :data:`~drake_aob.design.periodic.RATE_SOURCES`) where the robot's side knows them: known
+    rates (``rates: !Known``, the default) that are constants (``--respiration-rate``,
+    ``--heart-rate``, a breathing motion's frequency with the heart's nominal 1 Hz, a static
+    surface's nominal rates). None for another controller, and for rates that need a signal
+    the robot does not send: an ECG, a recording's rate columns, the rate tracker, the blind
+    estimator, the synthetic heart's true rate."""
+    controller = scenario.controller
+    if not (isinstance(controller.law, PeriodicAob) and isinstance(controller.rates, KnownRates)):
+        return None
+    known = rhythm_sources(scenario, surface_motion(scenario))
+    if not (isinstance(known.respiration, float) and isinstance(known.heart, float)):
+        return None
+    return np.array([known.respiration, known.heart])
+
+
+def fused_cycle_supported(parts: ControllerParts, rates: np.ndarray | None = None) -> bool:
     """Whether :class:`ControllerCycle` runs the sample of these controller station's parts: a
     supervised AOB, with or without the feed-forward, nothing else (no estimator, no
-    re-design, no re-tuning)."""
+    re-design), periodic only on known constant ``rates`` (:func:`known_rates`), which stand
+    for its rate source."""
     aob = parts.systems.get("aob")
+    periodic = aob is not None and aob.retune is not None
     return (
         aob is not None
         and "supervisor" in parts.systems
-        and set(parts.systems) <= FUSED_SYSTEMS
+        and set(parts.systems) <= FUSED_SYSTEMS | (KNOWN_RATE_SYSTEMS if periodic else set())
         and aob.redesign is None
-        and aob.retune is None
+        and (not periodic or rates is not None)
     )
 
 
@@ -80,6 +114,8 @@ class CompiledSample:
             :func:`fused_cycle_supported`; in no Diagram).
         watchdog: the link watchdog whose step it runs.
         arm_model: the plant the law computes with (the kernel's parameters come from it).
+        rates: a periodic AOB's rates ``[respiration, heart]`` (Hz, constant:
+            :func:`known_rates`); None for another AOB.
         compiled_arm: the arm's terms from the arm kernel (True) or the plant.
 
     Raises:
@@ -93,13 +129,15 @@ class CompiledSample:
         watchdog: LinkWatchdog,
         arm_model: MultibodyPlant,
         *,
+        rates: np.ndarray | None = None,
         compiled_arm: bool = True,
     ):
-        if not fused_cycle_supported(parts):
+        if not fused_cycle_supported(parts, rates):
             raise InvalidParameterError(
                 "controller systems",
                 sorted(parts.systems),
-                f"a supervised AOB without estimator or re-tuning, within {sorted(FUSED_SYSTEMS)}",
+                f"a supervised AOB without estimator, within {sorted(FUSED_SYSTEMS)}, periodic "
+                "on known constant rates",
             )
         self.parts, self.watchdog = parts, watchdog
         systems = parts.systems
@@ -129,12 +167,23 @@ class CompiledSample:
         self.layout = np.array([part.start for part in self.slices.values()] + [begin])
         #: The systems' states before the first sample (the law's: see :meth:`initial_state`).
         self.default_state = np.concatenate(list(parts.values()))
-        self._fixed = (watchdog.stale_after, *self.parameters, self.law.parameters, self.layout)
+        #: Whether the AOB is periodic (re-tuned to the constant ``rates``).
+        self.periodic = self.aob.retune is not None
+        self._periodic_parameters = np.zeros(0)
+        # The rate inputs, then the gain's rates and the boost's end (periodic_step's rates).
+        self._rates = np.zeros(0)
+        if self.periodic:
+            self._periodic_parameters = self.aob.retune_parameters
+            self._rates = np.zeros(periodic_kernel.NUM_RATES + periodic_kernel.NUM_RETUNED)
+            self._rates[: periodic_kernel.NUM_RATES] = rates
+        supervisor_parameters, aob_parameters, feedforward_parameters = self.parameters
+        self._head = (watchdog.stale_after, supervisor_parameters, aob_parameters)
+        self._fixed = (feedforward_parameters, self.law.parameters, self.layout)
         #: The arm kernel (None: the terms come from the plant).
         self.arm = None
         if compiled_arm:
             self.arm = arm = ArmKernel(arm_model, TOOL_TIP_FRAME)
-            self._fixed += (
+            self._arm = (
                 *arm.parameters,
                 *(arm.R_WE, arm.p_WoEo_W, arm.V_WE, arm.J_WE, arm.Jdot_v, arm.M, arm.tau_bias),
                 arm.tau_g,
@@ -150,7 +199,18 @@ class CompiledSample:
         # initial_state computed the law at arm_state: its kinematics hold it for the gravity.
         command = np.empty(self.num_joints)
         kernel.command_torque(*self.parameters, self.layout, state, self.law.gravity(), command)
+        if self.periodic:
+            # The design of the gain at start (cached): not looked up inside the first sample.
+            self._step_parameters(state, 0.0)
         return state, command
+
+    def _step_parameters(self, state: np.ndarray, now: float) -> np.ndarray:
+        """A periodic AOB's step parameters at ``now`` (s) from the systems' ``state``: the
+        re-tune check's rates into ``_rates``, and the design of the gain in use (Python, as
+        the composed AOB and the compiled station choose it; cached)."""
+        aob = state[self.slices["aob"]]
+        self.aob.retuned_rates(now, aob, self._rates)
+        return self.aob.step_parameters(aob, now, self._rates)
 
     def __call__(
         self,
@@ -188,11 +248,14 @@ class CompiledSample:
             desired_force,
         )
         outputs = (new_state, tool_tip, command)
+        aob_parameters = self._head[-1]
+        step_parameters = self._step_parameters(state, now) if self.periodic else aob_parameters
+        fixed = (*self._head, self._periodic_parameters, step_parameters, self._rates, *self._fixed)
         if self.arm is not None:
-            held = kernel.arm_control_sample(*self._fixed, *inputs, *outputs)
+            held = kernel.arm_control_sample(*fixed, *self._arm, *inputs, *outputs)
         else:
             held = kernel.control_sample(
-                *self._fixed, *inputs[:-1], desired_force, *self._plant_terms(arm_state), *outputs
+                *fixed, *inputs[:-1], desired_force, *self._plant_terms(arm_state), *outputs
             )
         if not held:
             self.law.held_law(arm_state, 0.0)  # the law's own error, which names the pose
@@ -246,11 +309,20 @@ class ControllerCycle(LeafSystem):
         watchdog: the link watchdog whose step the cycle runs (not in a Diagram).
         arm_model: the plant the law computes with (the arm's terms: Drake's calls on it;
             see :class:`CompiledSample` for why not the arm kernel here).
+        rates: a periodic AOB's constant rates (Hz; :func:`known_rates`), None for another.
     """
 
-    def __init__(self, parts: ControllerParts, watchdog: LinkWatchdog, arm_model: MultibodyPlant):
+    def __init__(
+        self,
+        parts: ControllerParts,
+        watchdog: LinkWatchdog,
+        arm_model: MultibodyPlant,
+        rates: np.ndarray | None = None,
+    ):
         super().__init__()
-        self.sample = sample = CompiledSample(parts, watchdog, arm_model, compiled_arm=False)
+        self.sample = sample = CompiledSample(
+            parts, watchdog, arm_model, rates=rates, compiled_arm=False
+        )
         self.watchdog = watchdog
         self.supervisor, self.aob, self.law = sample.supervisor, sample.aob, sample.law
         self.sample_period = T = watchdog.sample_period

@@ -68,7 +68,7 @@ from pydrake.systems.primitives import (
 )
 
 from drake_aob.errors import InvalidParameterError
-from drake_aob.hardware.cycle import ControllerCycle, fused_cycle_supported
+from drake_aob.hardware.cycle import ControllerCycle, fused_cycle_supported, known_rates
 from drake_aob.hardware.link import FaultyLink, LinkFault
 from drake_aob.hardware.messages import (
     Clock,
@@ -320,7 +320,8 @@ def add_controller_side(
     arm_model, model_owner = load_arm_model(scenario)
     checked(scenario)
     parts = make_controller_parts(scenario, arm_model, supervised=True, approach=approach)
-    fused = cycle == "fused" or (cycle == "auto" and fused_cycle_supported(parts))
+    rates = known_rates(scenario)
+    fused = cycle == "fused" or (cycle == "auto" and fused_cycle_supported(parts, rates))
     watchdog = LinkWatchdog(T, stale_after)
     interface = make_robot_interface(
         driver, lcm, channels, arm_model, T, watchdog=None if fused else watchdog, clock=clock
@@ -330,7 +331,7 @@ def add_controller_side(
         # One system and the interface's, in this Diagram: no sub-Diagram's cost at each of
         # the cycle's steps.
         systems["cycle"] = sample = builder.AddNamedSystem(
-            "controller_cycle", ControllerCycle(parts, watchdog, arm_model)
+            "controller_cycle", ControllerCycle(parts, watchdog, arm_model, rates)
         )
         inputs, ports = interface.station.add_to(builder)
         _, reference = reference_station(scenario).add_to(builder)

@@ -43,7 +43,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Diagram
 
 from drake_aob.errors import DrakeAobError, InvalidParameterError
-from drake_aob.hardware.cycle import CompiledSample, fused_cycle_supported
+from drake_aob.hardware.cycle import CompiledSample, fused_cycle_supported, known_rates
 from drake_aob.hardware.processes import Channels, load_arm_model
 from drake_aob.hardware.robots import RobotDriver
 from drake_aob.hardware.watchdog import LinkWatchdog
@@ -183,7 +183,8 @@ def compiled_controllers(scenario: Scenario, arm_model: MultibodyPlant) -> list[
     for name in CONTROLLERS:
         candidate = apply_controller(copy.deepcopy(scenario), name)
         candidate.estimator.enabled = False
-        if fused_cycle_supported(_controller_parts(candidate, arm_model)):
+        rates = known_rates(candidate)
+        if fused_cycle_supported(_controller_parts(candidate, arm_model), rates):
             names.append(name)
     return names
 
@@ -309,12 +310,14 @@ def build_controller_process(
 
     Raises:
         InvalidParameterError: a controller the compiled sample does not run (an on-line
-            estimator, a periodic re-tuning, a baseline), naming the ones it runs.
+            estimator, a periodic AOB on rates the robot's side does not know, a baseline),
+            naming the ones it runs.
     """
     warm_up()
     arm_model, model_owner = load_arm_model(scenario)
     parts = _controller_parts(scenario, arm_model)
-    if not fused_cycle_supported(parts):
+    rates = known_rates(scenario)
+    if not fused_cycle_supported(parts, rates):
         name, built_from = controller_label(scenario.controller)
         if scenario.estimator.enabled:
             built_from += " with the on-line estimator"
@@ -323,9 +326,13 @@ def build_controller_process(
             name if name == built_from else f"{name} ({built_from})",
             "one whose sample run computes compiled: "
             + ", ".join(compiled_controllers(scenario, arm_model))
-            + " (without the on-line estimator)",
+            + " (without the on-line estimator; the periodic ones on known constant rates: "
+            "--heart-rate and --respiration-rate, not an ECG, a recording's rate columns, "
+            "tracked, blind or true rates)",
         )
-    sample = CompiledSample(parts, LinkWatchdog(scenario.sample_period, stale_after), arm_model)
+    sample = CompiledSample(
+        parts, LinkWatchdog(scenario.sample_period, stale_after), arm_model, rates=rates
+    )
     codec = StatusCodec(driver.messages, arm_model.num_positions())
     return ControllerProcess(
         scenario,

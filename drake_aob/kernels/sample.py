@@ -210,6 +210,9 @@ def control_sample(
     stale_after,
     supervisor_parameters,
     aob_parameters,
+    periodic,
+    step_parameters,
+    rates,
     feedforward_parameters,
     law_parameters,
     layout,
@@ -238,8 +241,9 @@ def control_sample(
     status, the newest force reading (N) and its stamp (s), ``shutdown`` (nonzero: the
     reading is NaN for good, the supervisor holds and retracts), the desired force (N).
     The link watchdog passes the reading, the tool tip comes from the arm's terms, then
-    :func:`controllers_sample` (no estimator). Returns False where the law's terms are
-    singular (``new_state`` then undefined)."""
+    :func:`controllers_sample` (no estimator; ``periodic`` to ``rates``: a periodic AOB's, as
+    there, size 0 for another). Returns False where the law's terms are singular
+    (``new_state`` then undefined)."""
     n = M.shape[0]
     watchdog = state[layout[WATCHDOG] : layout[SUPERVISOR]]
     new_watchdog = new_state[layout[WATCHDOG] : layout[SUPERVISOR]]
@@ -254,9 +258,9 @@ def control_sample(
     held_ok, _, _, _ = controllers_sample(
         supervisor_parameters,
         aob_parameters,
-        no_estimator,
-        aob_parameters,
-        no_estimator,
+        periodic,
+        step_parameters,
+        rates,
         feedforward_parameters,
         no_estimator,
         law_parameters,
@@ -363,6 +367,9 @@ def arm_control_sample(
     stale_after,
     supervisor_parameters,
     aob_parameters,
+    periodic,
+    step_parameters,
+    rates,
     feedforward_parameters,
     law_parameters,
     layout,
@@ -438,6 +445,9 @@ def arm_control_sample(
         stale_after,
         supervisor_parameters,
         aob_parameters,
+        periodic,
+        step_parameters,
+        rates,
         feedforward_parameters,
         law_parameters,
         layout,

@@ -10,7 +10,7 @@ from pydrake.lcm import DrakeLcm
 
 from drake_aob.design.safety import ENGAGED, HOLD, MODES, REAPPROACH, RETRACT
 from drake_aob.errors import InvalidParameterError
-from drake_aob.hardware.cycle import ControllerCycle, fused_cycle_supported
+from drake_aob.hardware.cycle import ControllerCycle, fused_cycle_supported, known_rates
 from drake_aob.hardware.messages import iiwa_status_message
 from drake_aob.hardware.processes import (
     Channels,
@@ -21,8 +21,9 @@ from drake_aob.hardware.processes import (
 from drake_aob.hardware.robots import robot_driver
 from drake_aob.hardware.watchdog import LinkWatchdog
 from drake_aob.robots import arm_model
+from drake_aob.scenarios.controllers import apply_controller
 from drake_aob.scenarios.models import initial_contact, simulated_tissue
-from drake_aob.scenarios.scenario import preset
+from drake_aob.scenarios.scenario import Scenario, preset
 from drake_aob.scenarios.stations import make_controller_parts
 from drake_aob.systems.arm import start_pose
 
@@ -35,11 +36,23 @@ def force_message(force: float, utime: int) -> bytes:
     return message.encode()
 
 
-def commands(robot: str, cycle: str, feedforward: bool) -> tuple[np.ndarray, list[int]]:
+def periodic_scenario(controller: str) -> Scenario:
+    """The heart experiment with a periodic ``controller`` on known constant rates (the
+    ventilator's setting and a heart rate the robot's side is given)."""
+    scenario = apply_controller(preset("heart"), controller)
+    scenario.controller.rates.heart_rate, scenario.controller.rates.respiration_rate = 1.2, 0.25
+    return scenario
+
+
+def commands(
+    robot: str, cycle: str, feedforward: bool, controller: str | None = None
+) -> tuple[np.ndarray, list[int]]:
     """The joint torques the controller's Diagram commands, and the supervisor's mode, over a
     scripted robot: off the tissue, then a noisy contact force on an arm that sways about the
-    contact pose, a status dropout (stale link: hold), a force spike (over the limit: retract)."""
-    scenario = preset("breathing")
+    contact pose, a status dropout (stale link: hold), a force spike (over the limit: retract).
+    ``controller``: a periodic one on the heart experiment (:func:`periodic_scenario`), or the
+    breathing experiment's AOB."""
+    scenario = preset("breathing") if controller is None else periodic_scenario(controller)
     scenario.arm.model = robot
     scenario.controller.feedforward.enabled = feedforward
     driver = robot_driver(robot)
@@ -80,11 +93,20 @@ def commands(robot: str, cycle: str, feedforward: bool) -> tuple[np.ndarray, lis
 
 
 @pytest.mark.parametrize(
-    ("robot", "feedforward"), [("probe_arm", False), ("probe_arm", True), ("iiwa14", True)]
+    ("robot", "feedforward", "controller"),
+    [
+        ("probe_arm", False, None),
+        ("probe_arm", True, None),
+        ("iiwa14", True, None),
+        ("probe_arm", False, "aob_periodic"),
+        ("probe_arm", True, "aob_feedforward"),
+        ("probe_arm", True, "aob_feedforward_robust"),
+        ("iiwa14", True, "aob_feedforward_identified"),
+    ],
 )
-def test_fused_cycle_commands_what_the_composed_half_commands(robot, feedforward):
-    composed, composed_modes = commands(robot, "composed", feedforward)
-    fused, fused_modes = commands(robot, "fused", feedforward)
+def test_fused_cycle_commands_what_the_composed_half_commands(robot, feedforward, controller):
+    composed, composed_modes = commands(robot, "composed", feedforward, controller)
+    fused, fused_modes = commands(robot, "fused", feedforward, controller)
     # Every mode of the supervisor was visited, in the same samples.
     assert {REAPPROACH, ENGAGED, HOLD, RETRACT} <= set(composed_modes), [
         MODES[m] for m in set(composed_modes)
@@ -101,6 +123,19 @@ def test_fused_cycle_commands_what_the_composed_half_commands(robot, feedforward
     if robot == "probe_arm":
         assert np.array_equal(fused[1:], composed[1:])
     assert np.abs(fused[1:] - composed[1:]).max() < 1e-9
+
+
+def test_periodic_aob_on_rates_the_robot_does_not_know_is_composed_or_refused():
+    # The heart experiment's own rate source is its ECG: a signal the robot does not send.
+    scenario = apply_controller(preset("heart"), "aob_feedforward")
+    assert known_rates(scenario) is None
+    assert known_rates(periodic_scenario("aob_feedforward")).tolist() == [0.25, 1.2]
+    driver = robot_driver("probe_arm")
+    channels = Channels.of(driver)
+    _, side = build_controller_diagram(scenario, driver, DrakeLcm("memq://"), channels)
+    assert side.cycle is None
+    with pytest.raises(InvalidParameterError, match="known constant rates"):
+        build_controller_diagram(scenario, driver, DrakeLcm("memq://"), channels, cycle="fused")
 
 
 def test_unsupported_controllers_are_composed_or_refused():

@@ -20,6 +20,7 @@ from drake import (
 from pydrake.lcm import DrakeLcm
 
 from drake_aob.errors import InvalidParameterError
+from drake_aob.hardware.cycle import known_rates
 from drake_aob.hardware.messages import iiwa_status_message, panda_status_message
 from drake_aob.hardware.processes import Channels
 from drake_aob.hardware.robots import robot_driver
@@ -30,12 +31,13 @@ from drake_aob.hardware.sample_loop import (
     read_force,
     reference_force,
 )
+from drake_aob.scenarios.controllers import apply_controller
 from drake_aob.scenarios.models import (
     initial_contact,
     reference_time_constant,
     simulated_tissue,
 )
-from drake_aob.scenarios.scenario import preset
+from drake_aob.scenarios.scenario import Scenario, preset
 from drake_aob.systems.arm import solve_tool_tip_position
 
 
@@ -107,21 +109,40 @@ def test_reference_force_is_the_filters_exact_response():
     assert reference_force(scenario)(0.0) == r
 
 
-@pytest.mark.parametrize("robot", ["probe_arm", "iiwa14"])
-def test_a_sample_of_the_loop_is_the_fused_cycles(robot):
+def periodic_scenario(controller: str) -> Scenario:
+    """The heart experiment with a periodic ``controller`` on known constant rates."""
+    scenario = apply_controller(preset("heart"), controller)
+    scenario.controller.rates.heart_rate, scenario.controller.rates.respiration_rate = 1.2, 0.25
+    return scenario
+
+
+@pytest.mark.parametrize(
+    ("robot", "controller"),
+    [
+        ("probe_arm", None),
+        ("iiwa14", None),
+        ("probe_arm", "aob_feedforward"),
+        ("iiwa14", "aob_feedforward"),
+        ("iiwa14", "aob_periodic"),
+    ],
+)
+def test_a_sample_of_the_loop_is_the_fused_cycles(robot, controller):
     """The loop (arm kernel) and the fused cycle (the plant's terms) on the same inputs, sample
-    by sample: the same commands to rounding, the same modes."""
+    by sample: the same commands to rounding, the same modes; a periodic AOB on constant
+    rates designs nothing inside the loop (its one design looked up at start)."""
     from drake_aob.hardware.cycle import CompiledSample
     from drake_aob.hardware.watchdog import LinkWatchdog
 
-    scenario = preset("breathing")
+    scenario = preset("breathing") if controller is None else periodic_scenario(controller)
     scenario.arm.model = robot
     driver = robot_driver(robot)
     process = build_controller_process(scenario, driver, DrakeLcm("memq://"), Channels.of(driver))
+    assert process.sample.periodic == (controller is not None)
     plant = CompiledSample(
         process.sample.parts,
         LinkWatchdog(scenario.sample_period),
         process.arm_model,
+        rates=known_rates(scenario),
         compiled_arm=False,
     )
     _, p_WoEo_W = initial_contact(scenario, simulated_tissue(scenario))
@@ -133,7 +154,10 @@ def test_a_sample_of_the_loop_is_the_fused_cycles(robot):
     n = len(q)
     rng = np.random.default_rng(5)
     arm_state = np.concatenate([q, np.zeros(n)])
-    states = [process.sample.initial_state(arm_state)[0] for _ in range(2)]
+    states = [sample.initial_state(arm_state)[0] for sample in (process.sample, plant)]
+    aob = process.sample.aob
+    designs = aob._cached_design.cache_info().misses
+    lookups = aob._cached_step_parameters.cache_info().misses
     commands = np.empty((2, n))
     for k in range(300):
         now = k * scenario.sample_period
@@ -147,19 +171,50 @@ def test_a_sample_of_the_loop_is_the_fused_cycles(robot):
             states[i] = new
         assert np.max(np.abs(commands[0] - commands[1])) < 1e-9
         assert process.sample.supervisor_status(states[0]) == plant.supervisor_status(states[1])
+    # Three re-tune checks (every 0.1 s) and no design, no new parameters: the gain's rates
+    # are the constants'.
+    assert aob._cached_design.cache_info().misses == designs
+    assert aob._cached_step_parameters.cache_info().misses == lookups
+    if controller is not None:
+        # The gain's rates, the design's (to its rounding), and the rates turned at.
+        aob_state = states[0][process.sample.slices["aob"]]
+        np.testing.assert_allclose(aob_state[-5:-3], [0.25, 1.2], rtol=1e-15)
+        assert aob_state[-3:-1].tolist() == [0.25, 1.2]
 
 
 @pytest.mark.parametrize("controller", ["pi", "impedance", "off"])
 def test_run_refuses_a_controller_it_does_not_compile_naming_the_ones_it_does(controller):
-    from drake_aob.scenarios.controllers import apply_controller
-
     scenario = apply_controller(preset("breathing"), controller)
     driver = robot_driver("probe_arm")
     with pytest.raises(InvalidParameterError, match=f"controller='{controller}") as error:
         build_controller_process(scenario, driver, DrakeLcm("memq://"), Channels.of(driver))
-    # The AOBs without a periodic re-tuning; not the baselines.
+    # The AOBs, the periodic ones on the breathing experiment's known rates (its frequency,
+    # the heart's nominal rate); not the baselines.
     names = str(error.value).split("compiled: ")[1].split(" (")[0].split(", ")
-    assert names == ["aob", "aob_tuned", "aob_elastic"]
+    assert names == [
+        "aob",
+        "aob_tuned",
+        "aob_periodic",
+        "aob_feedforward",
+        "aob_feedforward_robust",
+        "aob_feedforward_identified",
+        "aob_feedforward_adaptive",
+        "aob_elastic",
+    ]
+
+
+@pytest.mark.parametrize("rates", ["ecg", "tracked", "blind", "true"])
+def test_run_refuses_a_periodic_aob_on_rates_the_robot_does_not_know(rates):
+    from drake_aob.scenarios.sections import EstimatedRates, KnownRates, TrackedRates, TrueRates
+
+    scenario = apply_controller(preset("heart"), "aob_feedforward")
+    source = {"ecg": KnownRates, "tracked": TrackedRates, "blind": EstimatedRates}
+    scenario.controller.rates = source.get(rates, TrueRates)()
+    driver = robot_driver("probe_arm")
+    with pytest.raises(InvalidParameterError, match="known constant rates") as error:
+        build_controller_process(scenario, driver, DrakeLcm("memq://"), Channels.of(driver))
+    # On the heart experiment (its ECG): the AOBs that need no rates.
+    assert "compiled: aob, aob_tuned, aob_elastic (" in str(error.value)
 
 
 def test_run_refuses_the_on_line_estimator():
@@ -177,7 +232,19 @@ def test_run_on_the_command_line_refuses_in_one_line(run_cli, tmp_path):
         "run", "--robot", "probe_arm", "--lcm", "memq://", "--scenario", str(scenario)
     )
     assert code == 2 and out == "" and err.count("\n") == 1
-    assert "aob, aob_tuned, aob_elastic" in err
+    assert "aob, aob_tuned, aob_periodic, aob_feedforward," in err
+
+
+def test_run_on_the_command_line_refuses_an_ecg_and_takes_constant_rates(run_cli):
+    # The heart experiment's rates come from its ECG, which the robot does not send.
+    arguments = ("run", "--robot", "probe_arm", "--lcm", "memq://", "--experiment", "heart")
+    code, out, err = run_cli(*arguments, "--controller", "aob_feedforward")
+    assert code == 2 and out == "" and err.count("\n") == 1
+    assert "known constant rates: --heart-rate and --respiration-rate" in err
+    # Constant rates: the controller is built, and waits for a status that never comes.
+    rates = ("--heart-rate", "1.2", "--respiration-rate", "0.25", "--status-timeout", "0.05")
+    code, out, err = run_cli(*arguments, "--controller", "aob_feedforward", *rates)
+    assert code == 2 and "status" in err and "known constant rates" not in err
 
 
 def test_run_warm_up_reports_the_kernels_and_exits(run_cli):

@@ -378,7 +378,10 @@ def test_the_composed_sample_compiled_is_its_source(arm):
         terms = (*terms_of(law, arm_state), law.gravity())
         reading = 2.0 + 0.1 * rng.normal() if k > 10 else 0.0
         outputs = (np.zeros(state.size), np.zeros(6), np.zeros(n))
-        arguments = (5e-3, *parameters, law.parameters, layout, state, k * 1e-3, arm_state)
+        supervisor, aob, feedforward = parameters
+        no_periodic = np.zeros(0)
+        arguments = (5e-3, supervisor, aob, no_periodic, aob, no_periodic, feedforward)
+        arguments += (law.parameters, layout, state, k * 1e-3, arm_state)
         arguments += (k * 1e-3, reading, k * 1e-3, 0.0, 2.0, *terms, *outputs)
         first, second = both(sample.control_sample, *arguments)
         assert first[0] and second[0]
