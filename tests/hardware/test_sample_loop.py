@@ -19,6 +19,7 @@ from drake import (
 )
 from pydrake.lcm import DrakeLcm
 
+from drake_aob.design.safety import ENGAGED, HOLD, REAPPROACH, RETRACT
 from drake_aob.errors import InvalidParameterError
 from drake_aob.hardware.cycle import known_rates
 from drake_aob.hardware.messages import iiwa_status_message, panda_status_message
@@ -159,19 +160,30 @@ def test_a_sample_of_the_loop_is_the_fused_cycles(robot, controller):
     designs = aob._cached_design.cache_info().misses
     lookups = aob._cached_step_parameters.cache_info().misses
     commands = np.empty((2, n))
-    for k in range(300):
+    modes = set()
+    status_stamp = 0.0
+    for k in range(420):
         now = k * scenario.sample_period
         arm_state[n:] = 0.01 * rng.standard_normal(n)
-        force = 2.0 + 0.05 * rng.standard_normal()
+        # Off the tissue, then in contact; a status dropout (stale link: hold), a force spike
+        # (over the limit: retract).
+        force = (0.0 if k < 40 else 2.0) + 0.05 * rng.standard_normal()
+        force = 3.0 * scenario.safety.force_limit if 300 <= k < 304 else force
+        status_stamp = status_stamp if 180 <= k < 200 else now
         for i, sample in enumerate((process.sample, plant)):
             new = np.empty_like(states[i])
             sample(
-                states[i], now, arm_state, now, force, now, 0.0, 2.0, new, np.empty(6), commands[i]
+                *(states[i], now, arm_state, status_stamp, force, now, 0.0, 2.0),
+                *(new, np.empty(6), commands[i]),
             )
             states[i] = new
         assert np.max(np.abs(commands[0] - commands[1])) < 1e-9
-        assert process.sample.supervisor_status(states[0]) == plant.supervisor_status(states[1])
-    # Three re-tune checks (every 0.1 s) and no design, no new parameters: the gain's rates
+        status = process.sample.supervisor_status(states[0])
+        assert status == plant.supervisor_status(states[1])
+        assert process.sample.link_status(states[0]) == plant.link_status(states[1])
+        modes.add(int(status[0]))
+    assert {REAPPROACH, ENGAGED, HOLD, RETRACT} <= modes, modes
+    # Four re-tune checks (every 0.1 s) and no design, no new parameters: the gain's rates
     # are the constants'.
     assert aob._cached_design.cache_info().misses == designs
     assert aob._cached_step_parameters.cache_info().misses == lookups
