@@ -4,6 +4,11 @@ sets the real-time figures.
 
     python benchmarks/bench_controller_tick.py [--robot probe_arm iiwa14 panda] [--cycles 3000]
         [--cycle loop fused composed] [--breakdown] [--profile FILE.prof]
+        [--preset breathing|heart] [--controller NAME] [--heart-rate HZ] [--respiration-rate HZ]
+
+The scenario is the preset's (default breathing) with its controller, or ``--controller``'s
+(a periodic AOB on the heart preset runs on known constant rates: ``--heart-rate`` and
+``--respiration-rate``, default 1.2 and 0.25 Hz there, as ``run`` takes them).
 
 A stand-in on the controller's own ``memq://`` bus publishes a status of the robot's driver at
 the contact pose and a force reading at the desired force before each cycle (its cost is left
@@ -47,8 +52,10 @@ from drake_aob.hardware.robots import robot_driver
 from drake_aob.hardware.sample_loop import build_controller_process
 from drake_aob.kernels.warmup import warm_up
 from drake_aob.robots import arm_model
+from drake_aob.scenarios.controllers import CONTROLLERS, apply_controller
 from drake_aob.scenarios.models import initial_contact, simulated_tissue
 from drake_aob.scenarios.scenario import preset
+from drake_aob.scenarios.sections import PeriodicAob
 from drake_aob.systems.arm import start_pose as pose_at
 
 
@@ -118,9 +125,23 @@ def status_message(messages: str, positions: np.ndarray, utime: int) -> bytes:
     return encode(positions, utime)
 
 
+#: The scenario's preset, controller and known rates (``main`` sets them from the flags).
+SETUP = {"preset": "breathing", "controller": None, "heart_rate": None, "respiration_rate": None}
+
+
 def scenario_of(robot: str):
-    scenario = preset("breathing")
+    scenario = preset(SETUP["preset"])
     scenario.arm.model = robot
+    if SETUP["controller"] is not None:
+        apply_controller(scenario, SETUP["controller"])
+    if isinstance(scenario.controller.law, PeriodicAob):
+        rates = scenario.controller.rates
+        heart, respiration = SETUP["heart_rate"], SETUP["respiration_rate"]
+        if SETUP["preset"] == "heart":
+            heart = 1.2 if heart is None else heart
+            respiration = 0.25 if respiration is None else respiration
+        rates.heart_rate = rates.heart_rate if heart is None else heart
+        rates.respiration_rate = rates.respiration_rate if respiration is None else respiration
     return scenario
 
 
@@ -274,7 +295,19 @@ def main() -> int:
     )
     parser.add_argument("--profile", metavar="FILE.prof")
     parser.add_argument("--breakdown", action="store_true")
+    parser.add_argument("--preset", choices=["breathing", "heart"], default="breathing")
+    parser.add_argument("--controller", choices=tuple(CONTROLLERS))
+    parser.add_argument("--heart-rate", type=float, metavar="HZ")
+    parser.add_argument("--respiration-rate", type=float, metavar="HZ")
     arguments = parser.parse_args()
+    for key in SETUP:
+        SETUP[key] = getattr(arguments, key)
+    controller = scenario_of(arguments.robot[0]).controller
+    print(
+        f"{arguments.preset}, {controller.name or type(controller.law).__name__}, rates "
+        f"{controller.rates}",
+        flush=True,
+    )
     runs = [(robot, kind) for robot in arguments.robot for kind in arguments.cycle]
     for index, (robot, kind) in enumerate(runs):
         last = index == len(runs) - 1
