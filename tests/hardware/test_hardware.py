@@ -69,6 +69,7 @@ from drake_aob.hardware.realtime import (
 from drake_aob.hardware.robots import robot_driver
 from drake_aob.hardware.sample_loop import build_controller_process
 from drake_aob.hardware.watchdog import LinkWatchdog
+from drake_aob.scenarios.controllers import apply_controller
 from drake_aob.scenarios.experiment import simulate
 from drake_aob.scenarios.models import initial_contact, simulated_tissue
 from drake_aob.scenarios.scenario import preset
@@ -109,6 +110,47 @@ def test_lockstep_over_memq_follows_the_single_diagram(arm):
     assert difference[settled].max() < 1e-3
     # Without a link fault the watchdog never fired.
     assert logs["link_status"][1][1, -1] == 0
+
+
+def periodic_heart(controller: str, arm: str):
+    """0.3 s of the heart's motion under a periodic ``controller`` on known constant rates."""
+    scenario = apply_controller(preset("heart"), controller)
+    scenario.controller.rates.heart_rate, scenario.controller.rates.respiration_rate = 1.2, 0.25
+    scenario.arm.model = arm
+    scenario.duration, scenario.metrics_start = 0.3, 0.0
+    scenario.safety.enabled = True
+    return scenario
+
+
+@pytest.mark.parametrize("arm", ["probe_arm", "iiwa14"])
+def test_lockstep_runs_the_periodic_aob_on_known_rates_as_the_single_diagram(arm):
+    # The fused cycle (run's sample: the periodic kernels) against simulate's compiled station.
+    scenario = periodic_heart("aob_periodic", arm)
+    direct_times, direct = simulate(scenario).signal("contact_force")
+    logs = simulate_lockstep(scenario, robot_driver(arm), cycle="fused").signals
+    times, force = logs["contact_force"][0], logs["contact_force"][1][0]
+    difference = np.abs(np.interp(direct_times, times, force) - direct)
+    assert direct.max() > 1.0
+    # As the breathing loop's (the wire's transport and the driver's gravity compensation).
+    assert difference.max() < 2e-3
+    assert difference[direct_times > 0.2].max() < 1e-3
+
+
+def test_lockstep_fused_periodic_feedforward_is_the_composed_half():
+    # With the feed-forward on the heart's motion the pair and simulate differ by more than
+    # the wire's transport (8 mN here, 15 mN with the plain AOB and the feed-forward: not the
+    # periodic AOB's), so the fused cycle is held to the composed half in the same loop.
+    scenario = periodic_heart("aob_feedforward", "probe_arm")
+    fused, composed = (
+        simulate_lockstep(scenario, PROBE_ARM, cycle=cycle).signals
+        for cycle in ("fused", "composed")
+    )
+    assert fused["contact_force"][1].max() > 1.0
+    for name in ("contact_force", "supervisor_status", "link_status"):
+        np.testing.assert_allclose(fused[name][1], composed[name][1], rtol=0, atol=1e-9)
+    direct_times, direct = simulate(scenario).signal("contact_force")
+    times, force = fused["contact_force"][0], fused["contact_force"][1][0]
+    assert np.abs(np.interp(direct_times, times, force) - direct).max() < 1e-2
 
 
 def test_lockstep_applies_commands_without_a_step_of_their_own():
