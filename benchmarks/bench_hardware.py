@@ -4,7 +4,8 @@ traffic on the machine's interfaces), against ``drake-aob simulate breathing --a
 
     python benchmarks/bench_hardware.py [--robot probe_arm iiwa14 panda] [--duration 10]
         [--priority normal fifo] [--repeat N] [--no-reference] [--stall S]
-        [--command-timeout S]
+        [--command-timeout S] [--experiment breathing|heart] [--controller NAME]
+        [--heart-rate HZ] [--respiration-rate HZ]
 
 Each pair runs in ``unshare -n`` (loopback only, ``ip route add 224.0.0.0/4 dev lo``: LCM
 multicast needs the route), exactly as a user types it: ``drake-aob sim-robot --robot R --lcm
@@ -21,6 +22,11 @@ process here caused). ``--repeat N`` runs each pair N times (the table has a row
 run is one sample of a noisy machine). Targets on a 2-core machine: compute p99
 <= 300 us, missed periods <= 1 % (<= 0.1 % under SCHED_FIFO), latency median <= 1.5 ms.
 Figures measured while other work loads the machine are pessimistic.
+
+``--experiment`` (default breathing) goes to both processes and to the reference; the
+controller's flags ``--controller``, ``--heart-rate``, ``--respiration-rate`` (a periodic AOB
+on known constant rates) to ``run`` and to the reference, ``drake-aob simulate EXPERIMENT --arm
+R`` with the same flags.
 
 ``--stall S`` stops the controller (SIGSTOP, then SIGCONT) for ``S`` s once it has sent
 ``--duration`` x 500 commands (about halfway), as a stalled controller process: the stand-in's
@@ -51,6 +57,8 @@ def run_pair(
     fifo: bool,
     stall: float = 0.0,
     command_timeout: float | None = None,
+    experiment: str = "breathing",
+    controller_flags: tuple[str, ...] = (),
 ) -> tuple[dict, dict]:
     """The stand-in and the controller of ``robot`` for ``duration`` s: their JSON reports
     (``stall`` s: the controller stopped halfway, see the module's docstring)."""
@@ -69,8 +77,10 @@ def run_pair(
     )
     script = (
         "ip link set lo up && ip route add 224.0.0.0/4 dev lo && "
-        f"{command} sim-robot --robot {robot} --lcm '{URL}' --json{timeout} > {folder}/sim.json & "
-        f"{command} run --robot {robot} --lcm '{URL}' --duration {duration} --json "
+        f"{command} sim-robot --robot {robot} --lcm '{URL}' --experiment {experiment} "
+        f"--json{timeout} > {folder}/sim.json & "
+        f"{command} run --robot {robot} --lcm '{URL}' --experiment {experiment} "
+        f"{shlex.join(controller_flags)} --duration {duration} --json "
         f"--status-timeout 120 > {folder}/run.json & echo $! > {folder}/run.pid; {watch}wait"
     )
     done = subprocess.run(["unshare", "-n", "sh", "-c", script], capture_output=True, text=True)
@@ -111,11 +121,17 @@ def steal_seconds() -> float:
     return int(fields[8]) / os.sysconf("SC_CLK_TCK") if len(fields) > 8 else 0.0
 
 
-def reference_ratio(robot: str) -> float:
-    """The compensation ratio of ``drake-aob simulate breathing --arm robot``."""
-    command = [sys.executable, "-m", "drake_aob.cli.main", "simulate", "breathing"]
+def reference_ratio(
+    robot: str, experiment: str = "breathing", controller_flags: tuple[str, ...] = ()
+) -> float:
+    """The compensation ratio of ``drake-aob simulate EXPERIMENT --arm robot`` with the
+    controller's flags."""
+    command = [sys.executable, "-m", "drake_aob.cli.main", "simulate", experiment]
     done = subprocess.run(
-        [*command, "--arm", robot, "--json"], capture_output=True, text=True, check=True
+        [*command, "--arm", robot, *controller_flags, "--json"],
+        capture_output=True,
+        text=True,
+        check=True,
     )
     return json.loads(done.stdout)["compensation_ratio"]
 
@@ -215,8 +231,22 @@ def main() -> int:
     parser.add_argument(
         "--command-timeout", type=float, metavar="S", help="sim-robot's --command-timeout"
     )
+    parser.add_argument("--experiment", choices=("breathing", "heart"), default="breathing")
+    parser.add_argument("--controller", help="run's --controller (and the reference's)")
+    parser.add_argument(
+        "--heart-rate", metavar="HZ", help="run's --heart-rate (and the reference's)"
+    )
+    parser.add_argument(
+        "--respiration-rate", metavar="HZ", help="run's --respiration-rate (and the reference's)"
+    )
     parser.add_argument("--stall-watch", nargs=4, help=argparse.SUPPRESS)
     arguments = parser.parse_args()
+    flags = tuple(
+        item
+        for flag in ("controller", "heart_rate", "respiration_rate")
+        if getattr(arguments, flag) is not None
+        for item in (f"--{flag.replace('_', '-')}", getattr(arguments, flag))
+    )
     if arguments.repeat < 1:
         parser.error(f"--repeat must be at least 1, got {arguments.repeat}")
     if arguments.stall_watch:
@@ -231,7 +261,13 @@ def main() -> int:
             stolen = steal_seconds()
             try:
                 run, sim = run_pair(
-                    robot, arguments.duration, fifo, arguments.stall, arguments.command_timeout
+                    robot,
+                    arguments.duration,
+                    fifo,
+                    arguments.stall,
+                    arguments.command_timeout,
+                    arguments.experiment,
+                    flags,
                 )
             except RuntimeError as error:
                 print(f"robot {robot}, {priority}: {error}", file=sys.stderr)
@@ -247,7 +283,7 @@ def main() -> int:
     references = {}
     if not arguments.no_reference:
         for robot in arguments.robot:
-            references[robot] = reference_ratio(robot)
+            references[robot] = reference_ratio(robot, arguments.experiment, flags)
     table(rows, references)
     print(f"load at the end: {os.getloadavg()[0]:.2f} (1 min average)")
     return 0
