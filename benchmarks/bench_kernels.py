@@ -40,7 +40,7 @@ from pydrake.systems.framework import BasicVector, DiagramBuilder
 
 from drake_aob.design.active_observer import aob_parameters
 from drake_aob.hardware.processes import load_arm_model
-from drake_aob.kernels import aob, feedforward, operational_space, safety, sample, watchdog
+from drake_aob.kernels import aob, feedforward, operational_space, safety, watchdog
 from drake_aob.robots import arm_model
 from drake_aob.scenarios.models import (
     controller_design,
@@ -310,15 +310,13 @@ def robot_rows(package: str, robot: str, calls: int, repeats: int) -> list[tuple
         repeats,
     )
     rows.append((f"{robot}: run's fused update (terms + sample)", times["python"], times["kernel"]))
-    # Of it, the compiled sample alone (the terms computed already), called from Python.
+    # Of it, the sample alone (the plant's terms and the compiled call), without the Systems
+    # framework's port evaluations.
     state = new_context.get_discrete_state(0).CopyToVector()
     outputs = (np.zeros(state.size), np.zeros(6), np.zeros(n))
-    arguments = (5e-3, *new_cycle._parameters, new_law.parameters, new_cycle._layout, state)
-    arguments += (0.101, arm_state, 0.101, 2.0, 0.101, 0.0, 2.0, *new_cycle._terms(arm_state))
-    times = per_call(
-        {"kernel": lambda: sample.control_sample(*arguments, *outputs)}, calls, repeats
-    )
-    rows.append((f"{robot}: of it, the compiled sample alone", math.nan, times["kernel"]))
+    inputs = (state, 0.101, arm_state, 0.101, 2.0, 0.101, 0.0, 2.0)
+    times = per_call({"kernel": lambda: new_cycle.sample(*inputs, *outputs)}, calls, repeats)
+    rows.append((f"{robot}: of it, the sample alone", math.nan, times["kernel"]))
     return rows
 
 
