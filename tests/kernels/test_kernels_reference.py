@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import json
 from functools import cache
-from importlib.metadata import version
 from pathlib import Path
 
 import numpy as np
 import pytest
 from drake import lcmt_force_torque, lcmt_iiwa_command, lcmt_panda_command
+from drake_reference import ON_REFERENCE_DRAKE
 from pydrake.common.value import AbstractValue
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.framework import BasicVector, PortDataType
@@ -36,12 +36,11 @@ from drake_aob.scenarios.stations import make_controller_parts
 from drake_aob.systems.operational_space import operational_space_law
 
 REFERENCE_FILE = Path(__file__).resolve().parents[1] / "data" / "cycle_reference.npz"
-#: The Drake the reference was recorded on. Another Drake computes the arm's kinematics and
-#: dynamics with other rounding, which the closed loop carries on over the sequence: on Drake
+#: The tolerances' factor. Off the reference's Drake another Drake computes the arm's kinematics
+#: and dynamics with other rounding, which the closed loop carries on over the sequence: on Drake
 #: 1.58 (Python 3.12, numpy 2.5) the commands came within 1.2e-9 N m of the reference's and the
 #: AOB's states within 2.6e-11 of their range, so there every rounding tolerance is x100.
-REFERENCE_DRAKE = "1.51."
-STACK = 1.0 if version("drake").startswith(REFERENCE_DRAKE) else 100.0
+STACK = 1.0 if ON_REFERENCE_DRAKE else 100.0
 #: N m: how far a command may be from the reference's.
 TORQUE_TOLERANCE = 1e-10 * STACK
 

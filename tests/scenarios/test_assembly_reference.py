@@ -20,11 +20,11 @@ from __future__ import annotations
 
 import importlib.util
 import json
-from importlib.metadata import version
 from pathlib import Path
 
 import numpy as np
 import pytest
+from drake_reference import ON_REFERENCE_DRAKE, REFERENCE_DRAKE
 
 from drake_aob.scenarios.experiment import simulate
 
@@ -36,8 +36,6 @@ FORCES = ("contact_force", "measured_force", "reading", "tangential_force")
 TOLERANCE = 1e-9
 #: The simulated time each case runs here, s (the recording's first samples up to then).
 RUN = 0.65
-#: The Drake the reference was recorded on (as tests/kernels/test_kernels_reference.py's).
-REFERENCE_DRAKE = "1.51."
 #: The cases whose on-line estimation of all three tissue parameters, barely excited in 1 s,
 #: grows another Drake's rounding past any rounding tolerance: on Drake 1.58 (Python 3.12)
 #: estimator/all_heart_periodic's contact force came 0.059 N from the reference and
@@ -89,7 +87,7 @@ def test_the_reference_covers_every_preset_and_named_controller():
 
 @pytest.mark.parametrize("name", list(META["cases"]))
 def test_case_logs_what_it_logged(name, tmp_path):
-    if name in ILL_CONDITIONED and not version("drake").startswith(REFERENCE_DRAKE):
+    if name in ILL_CONDITIONED and not ON_REFERENCE_DRAKE:
         pytest.skip(f"{name}: rounding grown by the estimation; held on Drake {REFERENCE_DRAKE}x")
     case = META["cases"][name]
     scenario = RECORDER.scenario_of(case["argv"], case["files"], tmp_path)

@@ -4,10 +4,10 @@ the AOB and the feed-forward switched to the design it accepts."""
 from __future__ import annotations
 
 import math
-from importlib.metadata import version
 
 import numpy as np
 import pytest
+from drake_reference import ON_REFERENCE_DRAKE
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
@@ -60,11 +60,6 @@ NOMINAL = PHANTOM_PLANT.tissue
 #: Softer and more viscous than the design tissue: a design for it keeps the criterion.
 SOFTER = scaled_tissue(NOMINAL, (1.3, 0.8, 1.1))
 PERIOD = 0.1
-
-
-#: The Drake on which the ill-conditioned estimates' figures are held (as
-#: tests/scenarios/test_assembly_reference.py's).
-REFERENCE_DRAKE = "1.51."
 
 
 def shared_designs(**policy) -> AdaptedDesigns:
@@ -405,7 +400,7 @@ def test_the_gated_loop_reads_the_estimators_consistency_and_says_what_it_withhe
     # these figures (as the assembly reference's ill-conditioned cases): on Drake 1.58 the
     # spread settles by 0.86 s and beta ends 9 % above the truth (16 % on 1.51). Held on the
     # reference's Drake.
-    if version("drake").startswith(REFERENCE_DRAKE):
+    if ON_REFERENCE_DRAKE:
         times, spread = run.signals["estimate_spread"]
         assert np.all(spread[1, times > 0.5] < EstimateGate().max_relative_std)
         assert metrics["tissue_estimate_final"]["beta"] > 1.15 * 0.7 * 290.0
