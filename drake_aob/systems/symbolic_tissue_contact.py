@@ -204,7 +204,6 @@ class SymbolicTissueContact(Diagram):
                 "3 for the exact symbolic kinematics (more with a sample_period)",
             )
         self.model = model
-        self._placeholders = 0
         if sample_period is not None:
             self._build_sampled(plant, model, sample_period)
             return
@@ -251,7 +250,6 @@ class SymbolicTissueContact(Diagram):
         _export_contact(builder, law, parts.get_output_port(1), tip.get_output_port(), n)
         builder.BuildInto(self)
         self.set_name("tissue_contact")
-        self._placeholders = 2  # the kinematics systems' states, after the model's
 
     def _build_sampled(self, plant: MultibodyPlant, model: TissueModel, period: float) -> None:
         """The contact on the kinematics sampled every ``period`` s (see the class)."""
@@ -281,4 +279,5 @@ class SymbolicTissueContact(Diagram):
         """The continuous state at rest under a held ``deformation`` (m): the tissue's (a
         stateless law's placeholder: 0), then the kinematics systems' placeholders (0)."""
         tissue = self.model.rest_state(deformation) or [0.0]
-        return np.asarray([*tissue, *[0.0] * self._placeholders], dtype=float)
+        placeholders = self.num_continuous_states() - len(tissue)
+        return np.asarray([*tissue, *[0.0] * placeholders], dtype=float)
